@@ -1,0 +1,84 @@
+// YAML configuration reading with file/line/key error reporting.
+#include "pipeline/core/config.h"
+
+namespace ego4o::core {
+
+ConfigError::ConfigError(const std::string& file, int line, const std::string& key, const std::string& what)
+    : std::runtime_error(file + ":" + std::to_string(line) + ": key '" + key + "' " + what),
+      file_(file), line_(line), key_(key) {}
+
+ConfigReader::ConfigReader(YAML::Node node, std::string file, std::string path)
+    : node_(std::move(node)), file_(std::move(file)), path_(std::move(path)) {
+  if (node_ && !node_.IsNull() && !node_.IsMap()) {
+    throw ConfigError(file_, node_.Mark().line + 1, path_.empty() ? "<root>" : path_, "must be a mapping");
+  }
+}
+
+ConfigReader ConfigReader::load_file(const std::string& file) {
+  try {
+    return ConfigReader(YAML::LoadFile(file), file);
+  } catch (const YAML::BadFile&) {
+    throw ConfigError(file, 0, "<root>", "cannot be read: file missing or unreadable");
+  } catch (const YAML::ParserException& e) {
+    throw ConfigError(file, e.mark.line + 1, "<root>", "is not valid YAML: " + e.msg);
+  }
+}
+
+ConfigReader ConfigReader::from_string(const std::string& text, const std::string& name) {
+  try {
+    return ConfigReader(YAML::Load(text), name);
+  } catch (const YAML::ParserException& e) {
+    throw ConfigError(name, e.mark.line + 1, "<root>", "is not valid YAML: " + e.msg);
+  }
+}
+
+bool ConfigReader::has(const std::string& key) const { return node_.IsMap() && node_[key]; }
+
+int ConfigReader::line_of(const std::string& key) const {
+  if (has(key)) {
+    const auto m = node_[key].Mark();
+    if (m.line >= 0) return m.line + 1;
+  }
+  const auto m = node_.Mark();
+  return m.line >= 0 ? m.line + 1 : 0;
+}
+
+void ConfigReader::fail(const std::string& key, const std::string& what) const {
+  throw ConfigError(file_, line_of(key), full_key(key), what);
+}
+
+ConfigReader ConfigReader::child(const std::string& key) {
+  read_.insert(key);
+  if (!has(key)) return ConfigReader(YAML::Node(YAML::NodeType::Map), file_, full_key(key));
+  if (!node_[key].IsMap()) fail(key, "must be a mapping");
+  return ConfigReader(node_[key], file_, full_key(key));
+}
+
+std::vector<ConfigReader> ConfigReader::sequence(const std::string& key) {
+  read_.insert(key);
+  std::vector<ConfigReader> out;
+  if (!has(key)) return out;
+  const YAML::Node seq = node_[key];
+  if (!seq.IsSequence()) fail(key, "must be a list");
+  for (size_t i = 0; i < seq.size(); ++i) {
+    out.emplace_back(seq[i], file_, full_key(key) + "[" + std::to_string(i) + "]");
+  }
+  return out;
+}
+
+YAML::Node ConfigReader::raw(const std::string& key) {
+  read_.insert(key);
+  return has(key) ? node_[key] : YAML::Node();
+}
+
+void ConfigReader::finish() const {
+  if (!node_.IsMap()) return;
+  for (const auto& kv : node_) {
+    const std::string k = kv.first.as<std::string>();
+    if (!read_.count(k)) {
+      throw ConfigError(file_, kv.first.Mark().line + 1, full_key(k), "is not a known setting");
+    }
+  }
+}
+
+}  // namespace ego4o::core

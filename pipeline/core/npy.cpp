@@ -1,0 +1,84 @@
+// NumPy .npy reading and writing (the format is a magic string, a header dict, then raw data).
+#include "pipeline/core/npy.h"
+
+#include <cstring>
+#include <fstream>
+#include <regex>
+#include <stdexcept>
+
+namespace ego4o::core {
+
+int64_t NpyArray::size() const {
+  int64_t n = 1;
+  for (auto d : shape) n *= d;
+  return n;
+}
+
+NpyArray read_npy(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::runtime_error(path + ": cannot open");
+  auto fail = [&](const std::string& why) { return std::runtime_error(path + ": " + why); };
+  char magic[8];
+  if (!in.read(magic, 8) || std::memcmp(magic, "\x93NUMPY", 6) != 0) throw fail("not a .npy file");
+  const int major = static_cast<unsigned char>(magic[6]);
+  uint32_t header_len = 0;
+  if (major == 1) {
+    unsigned char b[2];
+    if (!in.read(reinterpret_cast<char*>(b), 2)) throw fail("truncated header");
+    header_len = b[0] | (b[1] << 8);
+  } else if (major == 2 || major == 3) {
+    unsigned char b[4];
+    if (!in.read(reinterpret_cast<char*>(b), 4)) throw fail("truncated header");
+    header_len = b[0] | (b[1] << 8) | (b[2] << 16) | (static_cast<uint32_t>(b[3]) << 24);
+  } else {
+    throw fail("unsupported .npy version " + std::to_string(major));
+  }
+  if (header_len > (1u << 20)) throw fail("header too large");
+  std::string header(header_len, '\0');
+  if (!in.read(header.data(), header_len)) throw fail("truncated header");
+
+  std::smatch m;
+  if (!std::regex_search(header, m, std::regex("'descr'\\s*:\\s*'([^']*)'"))) throw fail("no descr in header");
+  const std::string descr = m[1];
+  if (descr != "<f4" && descr != "<f8") throw fail("dtype " + descr + " not supported (need <f4 or <f8)");
+  if (std::regex_search(header, m, std::regex("'fortran_order'\\s*:\\s*(True|False)")) && m[1] == "True") {
+    throw fail("Fortran-ordered arrays are not supported");
+  }
+  if (!std::regex_search(header, m, std::regex("'shape'\\s*:\\s*\\(([^)]*)\\)"))) throw fail("no shape in header");
+  NpyArray a;
+  const std::string dims = m[1];
+  std::regex num("\\d+");
+  for (auto it = std::sregex_iterator(dims.begin(), dims.end(), num); it != std::sregex_iterator(); ++it) {
+    a.shape.push_back(std::stoll(it->str()));
+  }
+  const int64_t n = a.size();
+  a.data.resize(static_cast<size_t>(n));
+  if (descr == "<f4") {
+    std::vector<float> buf(static_cast<size_t>(n));
+    if (!in.read(reinterpret_cast<char*>(buf.data()), n * 4)) throw fail("truncated data");
+    for (int64_t i = 0; i < n; ++i) a.data[i] = buf[i];
+  } else {
+    if (!in.read(reinterpret_cast<char*>(a.data.data()), n * 8)) throw fail("truncated data");
+  }
+  return a;
+}
+
+void write_npy_f32(const std::string& path, const std::vector<int64_t>& shape, const std::vector<float>& data) {
+  std::string dims;
+  for (auto d : shape) dims += std::to_string(d) + ",";
+  if (shape.size() > 1) dims.pop_back();
+  std::string header = "{'descr': '<f4', 'fortran_order': False, 'shape': (" + dims + "), }";
+  const size_t total = 10 + header.size() + 1;
+  header.append((64 - total % 64) % 64, ' ');
+  header.push_back('\n');
+  std::ofstream out(path, std::ios::binary);
+  if (!out) throw std::runtime_error(path + ": cannot write");
+  out.write("\x93NUMPY\x01\x00", 8);
+  const uint16_t len = static_cast<uint16_t>(header.size());
+  const unsigned char lb[2] = {static_cast<unsigned char>(len & 0xff), static_cast<unsigned char>(len >> 8)};
+  out.write(reinterpret_cast<const char*>(lb), 2);
+  out.write(header.data(), static_cast<long>(header.size()));
+  out.write(reinterpret_cast<const char*>(data.data()), static_cast<long>(data.size() * 4));
+}
+
+}  // namespace ego4o::core

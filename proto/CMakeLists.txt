@@ -1,0 +1,1 @@
+# Wire schema (protobuf) of poses, IMU frames, status and control.
