@@ -21,6 +21,13 @@ ego4o_add_test(test_clock LABEL unit LIBS ego4o_core)
 ego4o_add_test(test_config LABEL unit LIBS ego4o_daemon_lib)
 ego4o_add_test(test_npy LABEL unit LIBS ego4o_core)
 
+# Each module's tests live in their own list, so modules grow independently.
+foreach(m mocap features imu dataset model stream daemon)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${m}.cmake)
+    include(${CMAKE_CURRENT_SOURCE_DIR}/${m}.cmake)
+  endif()
+endforeach()
+
 add_test(NAME cli_doctor COMMAND ego4o doctor WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(cli_doctor PROPERTIES LABELS "integration" PASS_REGULAR_EXPRESSION "libtorch: +1\\.")
 add_test(NAME cli_version COMMAND ego4o --version)

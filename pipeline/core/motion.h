@@ -2,6 +2,7 @@
 #pragma once
 
 #include <cassert>
+#include <string>
 #include <vector>
 
 #include "pipeline/core/rotation.h"
@@ -25,6 +26,23 @@ struct JointSeq {
     assert(t >= 0 && t < frames && j >= 0 && j < joints);
     return p_m[static_cast<size_t>(t) * joints + j];
   }
+};
+
+}  // namespace ego4o::core
+
+namespace ego4o::core {
+
+// SMPL-22 motion after retargeting: global joint positions and global bone rotations, Y up, floor at
+// y = 0, metres. R_world_bone is identity for every bone in the SMPL T-pose (conventions.md).
+struct SmplMotion {
+  double fps = 0.0;
+  JointSeq joints;                 // frames x 22
+  std::vector<Mat3> R_world_bone;  // frames * 22, row-major like joints.p_m
+  std::string source;              // file it came from
+
+  int frames() const { return joints.frames; }
+  Mat3& rot(int t, int j) { return R_world_bone[static_cast<size_t>(t) * joints.joints + j]; }
+  const Mat3& rot(int t, int j) const { return R_world_bone[static_cast<size_t>(t) * joints.joints + j]; }
 };
 
 }  // namespace ego4o::core

@@ -1,0 +1,1 @@
+# ego4o_dataset: see docs/ARCHITECTURE.md

@@ -1,0 +1,1 @@
+# ego4o_features: see docs/ARCHITECTURE.md

@@ -1,0 +1,1 @@
+# ego4o_imu: see docs/ARCHITECTURE.md

@@ -1,0 +1,1 @@
+# ego4o_mocap: see docs/ARCHITECTURE.md

@@ -1,0 +1,1 @@
+# ego4o_model: see docs/ARCHITECTURE.md

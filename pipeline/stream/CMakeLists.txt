@@ -1,0 +1,1 @@
+# ego4o_stream: see docs/ARCHITECTURE.md
