@@ -1,0 +1,116 @@
+// IMU tokens: every 4 calibrated frames -> one 36-float token per slot, and the model's sliding window.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <deque>
+#include <optional>
+#include <span>
+#include <vector>
+
+#include "pipeline/core/imu_location.h"
+#include "pipeline/core/rotation.h"
+#include "pipeline/stream/calibration.h"
+
+namespace ego4o::stream {
+
+// conventions.md "Tokens": per 4-frame step and slot, 4 frames x (acc 3 + rot 6) = 36 values,
+// frame-major: [f0 ax ay az r0..r5, f1 ..., f2 ..., f3 ...]. Rot is the first two ROWS of
+// R_world_bone (core::to_6d_rows, the Ego4o encoder's convention); acc is the free acceleration in
+// the model world divided by 30 (IMUPoser and the Ego4o code). Slots: 0 root (never an IMU, always
+// zeros), 1 H, 2 LW, 3 RW, 4 LP, 5 RP (slot = location + 1).
+constexpr int kFramesPerToken = 4;
+constexpr int kValuesPerFrame = 9;
+constexpr int kTokenValues = kFramesPerToken * kValuesPerFrame;  // 36
+constexpr int kStepValues = core::kNumSlots * kTokenValues;      // 216: one step, all slots
+
+struct TokenizerConfig {
+  int window_tokens = 37;         // 148 frames = 4.93 s at 30 Hz (conventions.md "Windows")
+  double acc_scale = 1.0 / 30.0;  // conventions.md "IMUs": the encoder input divides by 30
+  void validate() const;          // throws std::invalid_argument naming the field
+};
+
+// One token step: the six slot tokens of frames [4 * step, 4 * step + 3].
+struct TokenStep {
+  int64_t step = 0;                         // = first frame index / 4 (frame grid, so live and replay agree)
+  int64_t t_ns = 0;                         // time of the step's last frame
+  int64_t newest_sample_t_ns = 0;           // newest raw sample behind it (latency accounting)
+  core::ImuMask present = 0;                // bit i: location i (slot i + 1) present in all 4 frames
+  std::array<float, kStepValues> values{};  // [6 slots][36]
+
+  std::span<const float, kTokenValues> slot(int s) const {
+    return std::span<const float, kTokenValues>(values.data() + s * kTokenValues, kTokenValues);
+  }
+};
+
+// Rotates a step's IMU values into another world frame: acc' = R acc and R_world_bone' = R R_world_bone
+// (the 6D rows are completed to a matrix by the cross product first). Zero slots stay zero.
+// This is the per-window alignment's operation on IMU inputs (conventions.md "Windows").
+void rotate_step(std::span<float, kStepValues> values, const core::Mat3& R_new_world);
+
+// The last N steps, oldest first, in the layout the model takes: [N steps][6 slots][36] floats.
+//
+// Alignment seam: the model was trained on windows aligned to their first frame (root at x = z = 0,
+// first-frame facing to +Z; conventions.md "Windows"), with the same yaw applied to the IMU inputs.
+// At run time the stored values are in the calibrated model world, where the subject faced +Z at
+// calibration. copy_model_input() takes the rotation R_aligned_world that the caller chooses per
+// window (identity: trust the calibration heading; or the yaw that takes the window's first-frame
+// facing, e.g. from the previous prediction's root, to +Z); the daemon issue decides which.
+class TokenWindow {
+ public:
+  explicit TokenWindow(int capacity = 37);
+
+  void push(const TokenStep& s);
+  void clear() { steps_.clear(); }
+  int size() const { return static_cast<int>(steps_.size()); }
+  int capacity() const { return capacity_; }
+  bool full() const { return size() == capacity_; }
+  const TokenStep& step(int i) const { return steps_[i]; }  // 0 = oldest
+  const TokenStep& newest() const { return steps_.back(); }
+  // True when the steps follow one another with no step missing (frames skipped upstream break it).
+  bool contiguous() const;
+
+  // Writes capacity() * 216 floats. When the window is not full yet, the missing (oldest) steps at
+  // the front are zeros with present mask 0. Returns the number of real steps.
+  int copy_model_input(std::span<float> out, const core::Mat3& R_aligned_world = core::Mat3::Identity()) const;
+  std::vector<float> model_input(const core::Mat3& R_aligned_world = core::Mat3::Identity()) const;
+  // Per step, aligned with copy_model_input (0 for missing steps).
+  std::vector<core::ImuMask> present_masks() const;
+
+ private:
+  int capacity_;
+  std::deque<TokenStep> steps_;
+};
+
+struct TokenizerStats {
+  uint64_t frames = 0;
+  uint64_t steps = 0;
+  uint64_t frames_discarded = 0;  // frames of incomplete steps (start, or frames skipped upstream)
+};
+
+// Fed with every calibrated frame in order. A slot is present in a step only when its sensor is
+// present in all 4 frames; otherwise its whole token is zeros, whatever its inputs held (an absent
+// sensor is zero acceleration and an all-zero rotation, conventions.md "Missing sensors"). Steps
+// are aligned to the frame grid: step s holds frames 4s..4s+3; a step missing any frame is dropped.
+class Tokenizer {
+ public:
+  explicit Tokenizer(TokenizerConfig cfg = {});
+
+  // Returns the finished step when `f` completes one (it has also been pushed into window()).
+  std::optional<TokenStep> push(const CalibratedFrame& f);
+  void reset();  // drops the partial step and the window
+
+  const TokenWindow& window() const { return window_; }
+  const TokenizerStats& stats() const { return stats_; }
+  const TokenizerConfig& config() const { return cfg_; }
+
+ private:
+  TokenizerConfig cfg_;
+  TokenWindow window_;
+  std::array<CalibratedFrame, kFramesPerToken> pending_{};
+  int pending_count_ = 0;
+  int64_t pending_step_ = 0;
+  TokenizerStats stats_;
+};
+
+}  // namespace ego4o::stream
