@@ -22,7 +22,7 @@ ego4o_add_test(test_config LABEL unit LIBS ego4o_daemon_lib)
 ego4o_add_test(test_npy LABEL unit LIBS ego4o_core)
 
 # Each module's tests live in their own list, so modules grow independently.
-foreach(m mocap features imu dataset model stream daemon)
+foreach(m mocap features imu dataset model encoder stream drivers daemon)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${m}.cmake)
     include(${CMAKE_CURRENT_SOURCE_DIR}/${m}.cmake)
   endif()

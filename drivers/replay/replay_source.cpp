@@ -1,0 +1,198 @@
+// The `replay` driver: a reader thread that re-emits a recording's records, paced on their timestamps.
+#include "drivers/replay/replay_source.h"
+
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+#include "pipeline/core/clock.h"
+#include "pipeline/core/config.h"
+
+namespace ego4o::drivers {
+
+void ReplayConfig::validate() const {
+  if (path.empty()) throw std::invalid_argument("ReplayConfig.path must name a recording file");
+  if (!(speed >= 0) || !std::isfinite(speed))
+    throw std::invalid_argument("ReplayConfig.speed must be >= 0 (0 = as fast as possible)");
+  if ((locations & core::kAllImus) == 0)
+    throw std::invalid_argument("ReplayConfig.locations must name at least one sensor");
+}
+
+ReplayConfig load_replay_config(const DriverOptions& opt) {
+  const std::string file = opt.source_file.empty() ? "<string>" : opt.source_file;
+  YAML::Node node = opt.options;
+  if (!node || node.IsNull()) node = YAML::Node(YAML::NodeType::Map);
+  core::ConfigReader r(node, file, opt.key_path);
+  ReplayConfig c;
+  r.require("path", c.path);
+  r.check(!c.path.empty(), "path", "must name a recording file");
+  r.get("speed", c.speed);
+  r.check(c.speed >= 0 && std::isfinite(c.speed), "speed", "must be >= 0 (0 = as fast as possible)");
+  r.get("loop", c.loop);
+  r.get("skip_corrupt_chunks", c.skip_corrupt_chunks);
+  r.get("imu", c.imu);
+  r.get("camera", c.camera);
+  r.get("text", c.text);
+  r.get("mark_synthetic", c.mark_synthetic);
+  if (r.has("locations")) {
+    const YAML::Node n = r.raw("locations");
+    if (!n.IsSequence()) r.fail("locations", "must be a list such as [H, LW, RW, LP, RP]");
+    c.locations = 0;
+    for (const auto& item : n) {
+      const std::string code = item.IsScalar() ? item.as<std::string>() : std::string();
+      const auto loc = core::parse_imu_location(code);
+      if (!loc) r.fail("locations", "has '" + code + "'; known: H, LW, RW, LP, RP");
+      c.locations |= 1u << core::index_of(*loc);
+    }
+    r.check(c.locations != 0, "locations", "must name at least one sensor");
+  }
+  r.finish();
+  return c;
+}
+
+ReplaySource::ReplaySource(ReplayConfig cfg, Clock* clock) : cfg_(std::move(cfg)) {
+  cfg_.validate();
+  first_reader_ = std::make_unique<replay::RecordingReader>(cfg_.path, replay::ReaderOptions{cfg_.skip_corrupt_chunks});
+  if (clock) {
+    clock_ = clock;
+  } else {
+    owned_clock_ = make_clock(cfg_.speed);
+    clock_ = owned_clock_.get();
+  }
+}
+
+ReplaySource::~ReplaySource() { stop(); }
+
+void ReplaySource::start(SampleSink& sink) {
+  if (started_) throw std::logic_error("replay: start() called twice");
+  started_ = true;
+  spdlog::info("replay: {} at speed {}{}", cfg_.path, cfg_.speed, cfg_.loop ? ", looping" : "");
+  thread_ = std::jthread([this, &sink](std::stop_token stop) { run(stop, sink); });
+}
+
+void ReplaySource::stop() {
+  if (thread_.joinable()) {
+    thread_.request_stop();
+    thread_.join();
+  }
+}
+
+replay::ReadReport ReplaySource::report() const {
+  std::lock_guard lock(report_mutex_);
+  return report_;
+}
+
+void ReplaySource::run(std::stop_token stop, SampleSink& sink) {
+  Pacer pacer(*clock_, cfg_.speed);  // one pacer across passes: shifted stamps keep it on time
+  for (uint64_t pass = 0;; ++pass) {
+    std::unique_ptr<replay::RecordingReader> reader = std::move(first_reader_);
+    if (!reader) {
+      try {
+        reader = std::make_unique<replay::RecordingReader>(cfg_.path, replay::ReaderOptions{cfg_.skip_corrupt_chunks});
+      } catch (const replay::RecordingError& e) {  // the file went away between passes
+        DriverEvent ev{DriverEventType::kError, name(), {}, {}, 0, last_t_ns_, 0, "replay", e.what()};
+        sink.push_event(ev);
+        break;
+      }
+    }
+    if (!play_pass(stop, sink, pacer, *reader)) return;
+    const replay::ReadReport rep = reader->report();
+    {
+      std::lock_guard lock(report_mutex_);
+      report_ = rep;
+    }
+    passes_.fetch_add(1, std::memory_order_acq_rel);
+    stats_.parse_errors.fetch_add(rep.bad_records + rep.chunks_discarded, std::memory_order_relaxed);
+    if (!rep.clean_end) {
+      // A crash-truncated file is normal (docs/RECORDING.md): say what was left out, then go on.
+      const std::string what = "replay: " + cfg_.path + ": " + std::to_string(rep.chunks) + " chunk(s), " +
+                               std::to_string(rep.records) + " record(s) replayed; " +
+                               std::to_string(rep.bytes_discarded) + " byte(s) in " +
+                               std::to_string(rep.chunks_discarded) + " chunk(s) discarded (" + rep.stop_reason + ")";
+      spdlog::warn("{}", what);
+      DriverEvent ev{DriverEventType::kError, name(), {}, {}, 0, last_t_ns_, 0, "truncated", what};
+      sink.push_event(ev);
+    }
+    if (!cfg_.loop || rep.records == 0) break;
+  }
+  DriverEvent ev{DriverEventType::kEndOfStream, name(), {}, {}, 0, last_t_ns_, 0, "", "replay: end of " + cfg_.path};
+  sink.push_event(ev);
+  finished_.store(true, std::memory_order_release);
+}
+
+bool ReplaySource::play_pass(std::stop_token stop, SampleSink& sink, Pacer& pacer, replay::RecordingReader& reader) {
+  int64_t t_min = std::numeric_limits<int64_t>::max();
+  int64_t t_max = std::numeric_limits<int64_t>::min();
+  uint64_t imu_count = 0;
+  uint64_t seq_max = 0;
+  auto note = [&](int64_t t_ns) {
+    t_min = std::min(t_min, t_ns);
+    t_max = std::max(t_max, t_ns);
+  };
+  while (auto rec = reader.next()) {
+    if (auto* s = std::get_if<stream::ImuSample>(&*rec)) {
+      note(s->host_t_ns);
+      seq_max = std::max(seq_max, s->seq);
+      ++imu_count;
+      if (!cfg_.imu || !(cfg_.locations & (1u << core::index_of(s->location)))) continue;
+      s->host_t_ns += t_shift_ns_;
+      s->device_t_ns += t_shift_ns_;
+      s->seq += seq_shift_;
+      if (cfg_.mark_synthetic) s->flags |= stream::kImuSynthetic;
+      if (!pacer.wait(s->host_t_ns, stop)) return false;
+      last_t_ns_ = s->host_t_ns;
+      sink.push_imu(*s);
+      stats_.samples.fetch_add(1, std::memory_order_relaxed);
+    } else if (auto* f = std::get_if<stream::CameraFrame>(&*rec)) {
+      note(f->host_t_ns);
+      seq_max = std::max(seq_max, f->seq);
+      if (!cfg_.camera) continue;
+      f->host_t_ns += t_shift_ns_;
+      f->device_t_ns += t_shift_ns_;
+      f->seq += seq_shift_;
+      if (!pacer.wait(f->host_t_ns, stop)) return false;
+      last_t_ns_ = f->host_t_ns;
+      sink.push_frame(*f);
+      stats_.samples.fetch_add(1, std::memory_order_relaxed);
+    } else if (auto* t = std::get_if<replay::TextRecord>(&*rec)) {
+      if (!cfg_.text) continue;
+      const int64_t t_ns = t->host_t_ns + t_shift_ns_;
+      if (!pacer.wait(t_ns, stop)) return false;
+      last_t_ns_ = t_ns;
+      DriverEvent ev;
+      ev.type = DriverEventType::kRecordedText;
+      ev.source = name();
+      ev.host_t_ns = t_ns;
+      ev.record_type = static_cast<uint16_t>(t->type);
+      ev.kind = t->kind;
+      ev.text = t->text;
+      sink.push_event(ev);
+    }
+    if (stop.stop_requested()) return false;
+  }
+  if (t_max >= t_min) {
+    const int64_t span = t_max - t_min;
+    const int64_t gap = imu_count > 1 ? span / static_cast<int64_t>(imu_count - 1) : core::kNsPerSecond / 100;
+    t_shift_ns_ += span + std::max<int64_t>(gap, 1);
+    seq_shift_ += seq_max + 1;
+  }
+  return true;
+}
+
+std::unique_ptr<ImuSource> make_replay_source(const DriverOptions& opt) {
+  ReplayConfig cfg = load_replay_config(opt);
+  try {
+    return std::make_unique<ReplaySource>(std::move(cfg), opt.clock);
+  } catch (const replay::RecordingError& e) {
+    const std::string file = opt.source_file.empty() ? "<string>" : opt.source_file;
+    int line = opt.line;
+    if (opt.options && opt.options.IsMap() && opt.options["path"]) line = opt.options["path"].Mark().line + 1;
+    throw core::ConfigError(file, line, opt.key_path.empty() ? "path" : opt.key_path + ".path",
+                            std::string("cannot be replayed: ") + e.what());
+  }
+}
+
+}  // namespace ego4o::drivers
