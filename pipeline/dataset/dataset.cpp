@@ -52,6 +52,8 @@ void load_split(const fs::path& dir, const std::string& name, const json& m, Spl
   s.clip_id = w.at("clip").get<std::vector<int>>();
   s.description_id = w.at("description").get<std::vector<int>>();
   s.subject = w.at("subject").get<std::vector<std::string>>();
+  s.start = w.at("start").get<std::vector<int>>();
+  s.mirrored = w.at("mirrored").get<std::vector<bool>>();
   if (static_cast<int64_t>(s.clip_id.size()) != s.windows) {
     throw std::runtime_error((dir / name / "windows.json").string() + ": window count differs from the manifest");
   }
@@ -60,6 +62,9 @@ void load_split(const fs::path& dir, const std::string& name, const json& m, Spl
   s.features = read_f32(dir / name / "features.f32", wf * kFeatureDim);
   s.joints = read_f32(dir / name / "joints.f32", wf * kJoints * 3);
   s.imu = read_f32(dir / name / "imu.f32", wf * kImuLocations * kImuValues);
+  if (j.at("files").contains("imu_noisy")) {
+    s.imu_noisy = read_f32(dir / name / "imu_noisy.f32", wf * kImuLocations * kImuValues);
+  }
 }
 
 }  // namespace

@@ -18,6 +18,7 @@ constexpr int kImuValues = 12;  // acc_world_mps2 (3, free acceleration) + R_wor
 //   <split>/joints.f32    windows x frames x 22 x 3 aligned global joint positions, metres
 //   <split>/imu.f32       windows x frames x 5 x 12 per location: acc (3) then R row-major (9);
 //                         an absent sample is all zeros (conventions.md "Missing sensors")
+//   <split>/imu_noisy.f32 same layout, through the noise model (only when built with noise on)
 //   <split>/windows.json  per window: clip index, start frame, description id, mirrored flag
 // Frame t of features, joints and imu is the same instant (features row t uses frames t, t+1).
 struct Split {
@@ -25,10 +26,19 @@ struct Split {
   int frames = 0;
   std::vector<float> features;
   std::vector<float> joints;
-  std::vector<float> imu;
+  std::vector<float> imu;        // clean synthetic IMUs
+  std::vector<float> imu_noisy;  // the noise-augmented copy (<split>/imu_noisy.f32); empty if built with --noise off
   std::vector<int> description_id;  // per window, index into Dataset::descriptions
   std::vector<int> clip_id;         // per window, index into Dataset::clips
   std::vector<std::string> subject;  // per window
+  std::vector<int> start;            // per window, first frame in the clip at the dataset fps
+  std::vector<bool> mirrored;        // per window
+
+  const float* window_features(int64_t w) const { return features.data() + w * frames * kFeatureDim; }
+  const float* window_joints(int64_t w) const { return joints.data() + w * frames * kJoints * 3; }
+  const float* window_imu(int64_t w, bool noisy) const {
+    return (noisy ? imu_noisy : imu).data() + w * frames * kImuLocations * kImuValues;
+  }
 };
 
 struct ClipInfo {

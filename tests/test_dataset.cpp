@@ -1,0 +1,274 @@
+// Dataset building without the shared data: discovery, splits, mirroring, windows, alignment, loading.
+#include <catch2/catch.hpp>
+#include <fstream>
+
+#include "pipeline/core/skeleton.h"
+#include "pipeline/dataset/builder.h"
+#include "pipeline/dataset/catalog.h"
+#include "pipeline/dataset/dataset.h"
+#include "pipeline/dataset/inspect.h"
+#include "pipeline/dataset/sha256.h"
+#include "tests/test_support.h"
+
+using namespace ego4o;
+using core::Mat3;
+using core::Vec3;
+
+namespace {
+
+// A walking-like motion by forward kinematics: swinging thighs and arms, a heading and forward travel.
+core::SmplMotion synthetic_motion(int frames, double fps, double heading_rad, double phase = 0.0) {
+  core::SmplMotion m;
+  m.fps = fps;
+  m.joints = core::JointSeq(frames, core::kBodyJoints);
+  m.R_world_bone.resize(static_cast<size_t>(frames) * core::kBodyJoints);
+  for (int t = 0; t < frames; ++t) {
+    const double s = t / fps;
+    std::vector<Mat3> local(core::kBodyJoints, Mat3::Identity());
+    const double w = 2 * M_PI * 1.1;
+    local[0] = core::rot_y(heading_rad) * core::rot_x(0.05 * std::sin(w * s));
+    local[core::kLHip] = core::rot_x(0.5 * std::sin(w * s + phase));
+    local[core::kRHip] = core::rot_x(-0.5 * std::sin(w * s + phase));
+    local[core::kLKnee] = core::rot_x(0.4 + 0.4 * std::sin(w * s + 1));
+    local[core::kRKnee] = core::rot_x(0.4 - 0.4 * std::sin(w * s + 1));
+    local[core::kLShoulder] = core::rot_z(-1.2) * core::rot_x(0.4 * std::sin(w * s));
+    local[core::kRShoulder] = core::rot_z(1.2) * core::rot_x(-0.4 * std::sin(w * s));
+    local[core::kLElbow] = core::rot_y(0.6 + 0.2 * std::sin(w * s));
+    local[core::kRElbow] = core::rot_y(-0.6 - 0.2 * std::sin(w * s));
+    local[core::kNeck] = core::rot_y(0.3 * std::sin(0.5 * w * s));
+    const Vec3 pelvis = core::rot_y(heading_rad) * Vec3(0.3, 0, 1.2 * s) + Vec3(0.5, 0.95 + 0.02 * std::sin(2 * w * s), -1.0);
+    const auto fk = core::smpl_forward_kinematics(local, pelvis);
+    for (int j = 0; j < core::kBodyJoints; ++j) {
+      m.joints.at(t, j) = fk.p_world_m[j];
+      m.rot(t, j) = fk.R_world_bone[j];
+    }
+  }
+  double min_y = 1e9;
+  for (const auto& p : m.joints.p_m) min_y = std::min(min_y, p.y());
+  for (auto& p : m.joints.p_m) p.y() -= min_y;
+  return m;
+}
+
+void touch(const std::filesystem::path& p, const std::string& text = "x") {
+  std::filesystem::create_directories(p.parent_path());
+  std::ofstream(p) << text;
+}
+
+std::string expmap_row() {
+  std::string s;
+  for (int i = 0; i < 117; ++i) s += (i ? "," : "") + std::string("0.0");
+  return s + "\n";
+}
+
+}  // namespace
+
+TEST_CASE("sha256 of known strings", "[dataset]") {
+  CHECK(dataset::sha256_hex("") == "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855");
+  CHECK(dataset::sha256_hex("abc") == "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
+  CHECK(dataset::sha256_hex(std::string(1000, 'a')) ==
+        "41edece42d63e8d9bf515a9ba6932e1c20cbc9f5a5d134645adb5db1b9737ea3");
+}
+
+TEST_CASE("sources are found, named, de-duplicated and split by subject", "[dataset]") {
+  const auto dir = test::temp_dir("catalog");
+  touch(dir / "cmu/07/07.asf");
+  touch(dir / "cmu/07/07_03.amc");
+  touch(dir / "cmu/09/09.asf");
+  touch(dir / "cmu/09/09_06.amc");
+  touch(dir / "cmu/64/64.asf");
+  touch(dir / "cmu/64/64_01.amc");
+  touch(dir / "bvh/fixtures/cmu-daz-09_06.bvh");  // the same trial as 09_06.amc
+  touch(dir / "bvh/daz/02/02_01.bvh");
+  touch(dir / "bvh/fixtures/smpl22-template-momask.bvh");
+  touch(dir / "bvh/bandai-namco-1/data/dataset-1_walk_happy_001.bvh");
+  touch(dir / "hdm/asf/HDM_mm.asf");
+  touch(dir / "hdm/squat1Reps/HDM_mm_squat1Reps_001_120.amc");
+  touch(dir / "hdm/asf/HDM_bd.asf");
+  touch(dir / "hdm/squat1Reps/HDM_bd_squat1Reps_001_120.amc");
+  touch(dir / "exp/cmu_mocap/test/walking/walking_1.txt", expmap_row());
+  touch(dir / "exp/cmu_mocap/train/walking/walking_2.txt", expmap_row());
+  touch(dir / "notes.txt", "not motion\n");
+  std::vector<std::string> notes;
+  auto files = dataset::discover_sources({dir.string()}, &notes);
+  std::map<std::string, dataset::SourceFile> by_subject_trial;
+  for (const auto& f : files) by_subject_trial[f.trial] = f;
+  CHECK(files.size() == 9);
+  REQUIRE(by_subject_trial.count("cmu:09_06"));
+  CHECK(by_subject_trial["cmu:09_06"].format == dataset::SourceFormat::kAmc);  // AMC kept over the BVH copy
+  CHECK(by_subject_trial["cmu:07_03"].subject == "cmu-07");
+  CHECK(by_subject_trial["cmu:07_03"].asf_path.find("07.asf") != std::string::npos);
+  CHECK(by_subject_trial["hdm05:HDM_mm_squat1Reps_001_120"].asf_path.find("HDM_mm.asf") != std::string::npos);
+  CHECK(by_subject_trial["cmu:02_01"].format == dataset::SourceFormat::kBvh);
+  CHECK(by_subject_trial["expmap:test/walking/walking_1"].subject == "expmap-test");
+  CHECK(notes.size() == 2);  // the duplicate and the template
+
+  dataset::assign_splits(files, dataset::SplitOptions{});
+  std::map<std::string, std::string> split;
+  for (const auto& f : files) split[f.subject] = f.split;
+  CHECK(split["cmu-07"] == "val");
+  CHECK(split["cmu-09"] == "train");
+  CHECK(split["cmu-64"] == "train");
+  CHECK(split["hdm05-mm"] == "val");
+  CHECK(split["hdm05-bd"] == "train");
+  CHECK(split["expmap-test"] == "val");
+  CHECK(split["expmap-train"] == "train");
+  CHECK(split["bandai"] == "val");  // evaluation only (licence)
+  // A subject is never in both splits, also when splitting by file.
+  dataset::SplitOptions by_file;
+  by_file.by = "file";
+  by_file.val_fraction = 0.5;
+  dataset::assign_splits(files, by_file);
+  int val = 0;
+  for (const auto& f : files) val += f.split == "val";
+  CHECK(val >= 4);
+  // An AMC without its skeleton is an error naming the file.
+  touch(dir / "lonely/99_01.amc");
+  CHECK_THROWS_WITH(dataset::discover_sources({(dir / "lonely").string()}, nullptr), Catch::Contains("99_01.amc"));
+  CHECK_THROWS_WITH(dataset::discover_sources({(dir / "nope").string()}, nullptr), Catch::Contains("nope"));
+}
+
+TEST_CASE("mirroring a motion twice is the identity and keeps T-pose rotations identity", "[dataset]") {
+  const auto m = synthetic_motion(20, 30, 0.4);
+  const auto mm = dataset::mirror_motion(dataset::mirror_motion(m));
+  for (size_t i = 0; i < m.joints.p_m.size(); ++i) CHECK((mm.joints.p_m[i] - m.joints.p_m[i]).norm() < 1e-12);
+  for (size_t i = 0; i < m.R_world_bone.size(); ++i) CHECK((mm.R_world_bone[i] - m.R_world_bone[i]).norm() < 1e-12);
+  const auto mir = dataset::mirror_motion(m);
+  // The mirrored left wrist is the original right wrist with x negated.
+  CHECK(mir.joints.at(5, core::kLWrist).isApprox(Vec3(-1, 1, 1).cwiseProduct(m.joints.at(5, core::kRWrist))));
+  // Mirrored rotations are proper rotations and carry the mirrored rest bone (the right forearm's offset
+  // with x negated: the SMPL template is not exactly symmetric) onto the mirrored bone.
+  const Mat3 R = mir.rot(5, core::kLElbow);
+  CHECK(std::abs(R.determinant() - 1) < 1e-9);
+  const Vec3 bone = mir.joints.at(5, core::kLWrist) - mir.joints.at(5, core::kLElbow);
+  const Vec3 mirrored_rest = Vec3(-1, 1, 1).cwiseProduct(core::kSmplRestOffsets[core::kRWrist]);
+  CHECK((R * mirrored_rest - bone).norm() < 1e-9);
+}
+
+namespace {
+
+dataset::BuildOptions small_options(const std::filesystem::path& out, const std::vector<std::string>& inputs) {
+  dataset::BuildOptions o;
+  o.inputs = inputs;
+  o.out_dir = out.string();
+  o.stride = 20;
+  o.threads = 2;
+  return o;
+}
+
+}  // namespace
+
+TEST_CASE("a dataset builds, loads and passes inspection", "[dataset]") {
+  const auto dir = test::temp_dir("build_src");
+  touch(dir / "cmu/64/64.asf");
+  touch(dir / "cmu/64/64_01.amc");
+  touch(dir / "cmu/64/64_02.amc");
+  touch(dir / "cmu/07/07.asf");
+  touch(dir / "cmu/07/07_01.amc");
+  const auto out = test::temp_dir("build_out");
+  auto loader = [](const dataset::SourceFile& f) {
+    dataset::LoadedClip c;
+    const double heading = f.path.find("64_02") != std::string::npos ? 1.0 : -0.3;
+    c.motion = synthetic_motion(960, 120.0, heading);  // 8 s at 120 Hz -> 240 frames at 30 fps
+    c.description = f.path.find("07_") != std::string::npos ? "walk" : "dance";
+    return c;
+  };
+  std::vector<std::string> lines;
+  const auto sum = dataset::build_dataset(small_options(out, {dir.string()}), loader,
+                                          [&](const std::string& l) { lines.push_back(l); });
+  CHECK(sum.clips == 3);
+  CHECK(sum.clips_failed == 0);
+  CHECK(lines.size() >= 3);
+  // 8 s -> 240 frames at 30 fps (resampled from 120 Hz: frames 0..956/4 -> 240), windows of 150 every 20:
+  // 5 per clip, two clips and their mirrors in train; the val clip uses non-overlapping windows: 1.
+  const auto d = dataset::load_dataset(out.string());
+  CHECK(d.train.frames == 148);
+  CHECK(d.train.windows == 2 * 2 * 5);
+  CHECK(d.val.windows == 1);
+  CHECK(d.train.features.size() == static_cast<size_t>(d.train.windows * 148 * 263));
+  CHECK(d.train.imu_noisy.size() == d.train.imu.size());
+  CHECK(d.descriptions.size() == 2);
+  CHECK(d.clips.size() == 3);
+  CHECK(d.manifest_sha256.size() == 64);
+  int mirrored = 0;
+  for (bool b : d.train.mirrored) mirrored += b;
+  CHECK(mirrored == 10);
+  for (float s : d.std) CHECK(s > 0.f);
+  // Every window starts at the origin facing +Z with the floor at 0.
+  for (int64_t w = 0; w < d.train.windows; ++w) {
+    const float* J = d.train.window_joints(w);
+    CHECK(std::abs(J[0]) < 1e-5);
+    CHECK(std::abs(J[2]) < 1e-5);
+    float min_y = 1e9f;
+    for (int k = 0; k < 148 * 22; ++k) min_y = std::min(min_y, J[3 * k + 1]);
+    CHECK(min_y >= -1e-5f);
+  }
+  // IMU rotations are proper rotations; the clean and noisy copies differ.
+  const float* I = d.train.window_imu(0, false);
+  Mat3 R;
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) R(r, c) = I[3 + 3 * r + c];
+  CHECK(std::abs(R.determinant() - 1) < 1e-4);
+  double diff = 0;
+  for (size_t i = 0; i < d.train.imu.size(); ++i) diff += std::abs(d.train.imu[i] - d.train.imu_noisy[i]);
+  CHECK(diff > 0);
+  const auto report = dataset::inspect_dataset(d);
+  CHECK(report["problems"].empty());
+  CHECK(report["splits"]["train"]["windows"] == 20);
+  CHECK(dataset::format_inspection(report).find("no problems") != std::string::npos);
+}
+
+TEST_CASE("a clip rotated by any heading gives the same normalised window", "[dataset]") {
+  const auto dir = test::temp_dir("heading_src");
+  touch(dir / "cmu/64/64.asf");
+  touch(dir / "cmu/64/64_01.amc");
+  std::vector<dataset::Dataset> built;
+  for (double heading : {0.0, 1.3, -2.7, 3.1}) {
+    const auto out = test::temp_dir("heading_out_" + std::to_string(built.size()));
+    auto loader = [heading](const dataset::SourceFile&) {
+      dataset::LoadedClip c;
+      c.motion = synthetic_motion(720, 120.0, heading);
+      c.description = "walk";
+      return c;
+    };
+    auto o = small_options(out, {dir.string()});
+    o.noise = false;
+    o.mirror = false;
+    dataset::build_dataset(o, loader);
+    built.push_back(dataset::load_dataset(out.string()));
+  }
+  const auto& a = built[0].train;
+  REQUIRE(a.windows > 0);
+  for (size_t k = 1; k < built.size(); ++k) {
+    const auto& b = built[k].train;
+    REQUIRE(b.windows == a.windows);
+    double fmax = 0, jmax = 0, imax = 0;
+    for (size_t i = 0; i < a.features.size(); ++i) fmax = std::max(fmax, double(std::abs(a.features[i] - b.features[i])));
+    for (size_t i = 0; i < a.joints.size(); ++i) jmax = std::max(jmax, double(std::abs(a.joints[i] - b.joints[i])));
+    for (size_t i = 0; i < a.imu.size(); ++i) imax = std::max(imax, double(std::abs(a.imu[i] - b.imu[i])));
+    INFO("heading case " << k);
+    CHECK(fmax < 1e-4);
+    CHECK(jmax < 1e-5);
+    CHECK(imax < 1e-3);
+  }
+}
+
+TEST_CASE("a failing clip is reported and skipped, the build goes on", "[dataset]") {
+  const auto dir = test::temp_dir("fail_src");
+  touch(dir / "cmu/64/64.asf");
+  touch(dir / "cmu/64/64_01.amc");
+  touch(dir / "cmu/64/64_02.amc");
+  const auto out = test::temp_dir("fail_out");
+  auto loader = [](const dataset::SourceFile& f) {
+    if (f.path.find("64_02") != std::string::npos) throw std::runtime_error(f.path + ":12: bad number");
+    dataset::LoadedClip c;
+    c.motion = synthetic_motion(720, 120.0, 0.0);
+    c.description = "walk";
+    return c;
+  };
+  const auto sum = dataset::build_dataset(small_options(out, {dir.string()}), loader);
+  CHECK(sum.clips == 1);
+  CHECK(sum.clips_failed == 1);
+  bool named = false;
+  for (const auto& n : sum.notes) named |= n.find("64_02.amc:12: bad number") != std::string::npos;
+  CHECK(named);
+}
