@@ -1,1 +1,13 @@
-# ego4o_model: see docs/ARCHITECTURE.md
+# ego4o_model: libtorch models (see docs/ARCHITECTURE.md). VQ-VAE: vqvae_*.{h,cpp} and recover.{h,cpp}.
+# vqvae_config and vqvae_parts are libtorch-free; the torch translation units are kept few (each ~20 s to compile).
+add_library(ego4o_model STATIC
+  vqvae_parts.cpp
+  vqvae_config.cpp
+  vqvae_modules.cpp
+  vqvae_io.cpp
+  vqvae_train.cpp
+  recover.cpp
+)
+target_include_directories(ego4o_model PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(ego4o_model PUBLIC ego4o_core "${TORCH_LIBRARIES}" nlohmann_json::nlohmann_json spdlog::spdlog)
+target_compile_options(ego4o_model PRIVATE ${EGO4O_WARNINGS})

@@ -1,0 +1,372 @@
+// VQ-VAE training loop: batches, Adam, progress lines, validation, checkpoints and resume (ego4o-code.md §1).
+#include "pipeline/model/vqvae_train.h"
+
+#include <spdlog/sinks/basic_file_sink.h>
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
+#include <torch/torch.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <sstream>
+
+#include "pipeline/model/recover.h"
+#include "pipeline/model/vqvae.h"
+#include "pipeline/model/vqvae_io.h"
+#include "pipeline/model/vqvae_parts.h"
+
+namespace ego4o::model {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// Batches of window indices from a fresh shuffle every epoch; the last partial batch of an epoch is
+// dropped (as T2M-GPT's drop_last). Own RNG so that its state can be checkpointed exactly.
+class WindowSampler {
+ public:
+  WindowSampler(int64_t windows, int64_t batch, uint64_t seed) : n_(windows), batch_(batch), rng_(seed) { shuffle(); }
+
+  std::vector<int64_t> next() {
+    if (cursor_ + batch_ > n_) {
+      ++epoch_;
+      shuffle();
+    }
+    std::vector<int64_t> b(perm_.begin() + cursor_, perm_.begin() + cursor_ + batch_);
+    cursor_ += batch_;
+    return b;
+  }
+
+  nlohmann::json state() const {
+    std::ostringstream s;
+    s << rng_;
+    return {{"rng", s.str()}, {"perm", perm_}, {"cursor", cursor_}, {"epoch", epoch_}};
+  }
+
+  void restore(const nlohmann::json& j) {
+    std::istringstream s(j.at("rng").get<std::string>());
+    s >> rng_;
+    perm_ = j.at("perm").get<std::vector<int64_t>>();
+    cursor_ = j.at("cursor").get<int64_t>();
+    epoch_ = j.at("epoch").get<int64_t>();
+    if (static_cast<int64_t>(perm_.size()) != n_) throw std::runtime_error("checkpoint sampler has a different window count");
+  }
+
+  int64_t epoch() const { return epoch_; }
+
+ private:
+  void shuffle() {
+    perm_.resize(n_);
+    for (int64_t i = 0; i < n_; ++i) perm_[i] = i;
+    for (int64_t i = n_ - 1; i > 0; --i) std::swap(perm_[i], perm_[rng_() % static_cast<uint64_t>(i + 1)]);
+    cursor_ = 0;
+  }
+
+  int64_t n_, batch_;
+  std::mt19937_64 rng_;
+  std::vector<int64_t> perm_;
+  int64_t cursor_ = 0, epoch_ = 0;
+};
+
+std::string format_duration(double s) {
+  if (!(s >= 0) || s > 1e7) return "?";
+  const auto t = static_cast<int64_t>(s + 0.5);
+  char buf[32];
+  if (t >= 3600) {
+    std::snprintf(buf, sizeof buf, "%ldh%02ldm", static_cast<long>(t / 3600), static_cast<long>(t / 60 % 60));
+  } else {
+    std::snprintf(buf, sizeof buf, "%ldm%02lds", static_cast<long>(t / 60), static_cast<long>(t % 60));
+  }
+  return buf;
+}
+
+// The architecture part of a config (what must match to resume or load weights).
+nlohmann::json architecture_json(const VqvaeConfig& cfg) {
+  nlohmann::json j;
+  vqvae_config_to_json(cfg, j);
+  j.erase("train");
+  j.erase("name");
+  return j;
+}
+
+at::Tensor generator_state() {
+  auto gen = at::detail::getDefaultCPUGenerator();
+  std::lock_guard<std::mutex> lock(gen.mutex());
+  return gen.get_state();
+}
+
+void set_generator_state(const at::Tensor& s) {
+  auto gen = at::detail::getDefaultCPUGenerator();
+  std::lock_guard<std::mutex> lock(gen.mutex());
+  gen.set_state(s);
+}
+
+struct Checkpoint {
+  fs::path dir;
+  void save(VqvaeImpl& model, torch::optim::Adam& opt, int step, const WindowSampler& sampler,
+            const VqvaeConfig& cfg) const {
+    const fs::path tmp = dir.string() + ".tmp";
+    fs::remove_all(tmp);
+    fs::create_directories(tmp);
+    save_module_weights(model, (tmp / "model.pt").string());
+    torch::serialize::OutputArchive oa;
+    opt.save(oa);
+    oa.save_to((tmp / "optimizer.pt").string());
+    torch::serialize::OutputArchive ra;
+    ra.write("torch_rng", generator_state());
+    ra.save_to((tmp / "rng.pt").string());
+    nlohmann::json st = {{"step", step}, {"sampler", sampler.state()}, {"architecture", architecture_json(cfg)}};
+    std::ofstream((tmp / "state.json").string()) << st.dump() << "\n";
+    fs::remove_all(dir);
+    fs::rename(tmp, dir);
+  }
+
+  bool exists() const { return fs::exists(dir / "state.json"); }
+
+  int load(VqvaeImpl& model, torch::optim::Adam& opt, WindowSampler& sampler, const VqvaeConfig& cfg) const {
+    const auto state_file = (dir / "state.json").string();
+    nlohmann::json st;
+    try {
+      std::ifstream f(state_file);
+      st = nlohmann::json::parse(f);
+    } catch (const nlohmann::json::exception& e) {
+      throw std::runtime_error(state_file + ": unreadable checkpoint state: " + e.what());
+    }
+    if (st.at("architecture") != architecture_json(cfg)) {
+      throw std::runtime_error(state_file + ": the checkpoint was trained with another architecture");
+    }
+    load_module_weights(model, (dir / "model.pt").string());
+    torch::serialize::InputArchive oa;
+    oa.load_from((dir / "optimizer.pt").string());
+    opt.load(oa);
+    torch::serialize::InputArchive ra;
+    ra.load_from((dir / "rng.pt").string());
+    at::Tensor rng;
+    ra.read("torch_rng", rng);
+    set_generator_state(rng);
+    sampler.restore(st.at("sampler"));
+    return st.at("step").get<int>();
+  }
+};
+
+std::shared_ptr<spdlog::logger> make_logger(const std::string& out_dir, bool append, bool console) {
+  std::vector<spdlog::sink_ptr> sinks;
+  sinks.push_back(std::make_shared<spdlog::sinks::basic_file_sink_mt>((fs::path(out_dir) / "train.log").string(), !append));
+  if (console) sinks.push_back(std::make_shared<spdlog::sinks::stdout_color_sink_mt>());
+  auto log = std::make_shared<spdlog::logger>("vqvae-train", sinks.begin(), sinks.end());
+  log->set_pattern("[%Y-%m-%d %H:%M:%S.%e] [%l] %v");
+  log->flush_on(spdlog::level::info);
+  return log;
+}
+
+void check_windows(const at::Tensor& t, const char* what) {
+  if (!t.defined() || t.numel() == 0) return;
+  if (t.dim() != 3 || t.size(2) != kFeatureDim || t.scalar_type() != torch::kFloat) {
+    std::ostringstream s;
+    s << "train_vqvae: " << what << " must be float32 [N, T, 263], got " << t.sizes() << " " << t.scalar_type();
+    throw std::invalid_argument(s.str());
+  }
+}
+
+at::Tensor crop(const at::Tensor& t, int unit) {
+  if (!t.defined() || t.numel() == 0) return t;
+  const int64_t frames = t.size(1) - t.size(1) % unit;
+  if (frames <= 0) throw std::invalid_argument("train_vqvae: windows shorter than one code");
+  return frames == t.size(1) ? t : t.narrow(1, 0, frames);
+}
+
+}  // namespace
+
+VqvaeValMetrics evaluate_vqvae(VqvaeImpl& model, const at::Tensor& val, const at::Tensor& mean, const at::Tensor& std,
+                               int64_t batch, int64_t max_windows) {
+  VqvaeValMetrics m;
+  if (!val.defined() || val.numel() == 0) return m;
+  const bool was_training = model.is_training();
+  model.eval();
+  torch::NoGradGuard no_grad;
+  const int64_t n = max_windows > 0 ? std::min(max_windows, val.size(0)) : val.size(0);
+  double sum_recon = 0, sum_commit = 0, sum_mpjpe = 0;
+  int64_t frames = 0;
+  for (int64_t s = 0; s < n; s += batch) {
+    const int64_t b = std::min(batch, n - s);
+    const auto x = val.narrow(0, s, b);
+    const auto out = model.forward(x);
+    sum_recon += torch::mse_loss(out.recon, x).item<double>() * b;
+    sum_commit += out.commit.item<double>() * b;
+    const auto e = mpjpe_per_frame_m(features_to_joints(out.recon, mean, std), features_to_joints(x, mean, std));
+    sum_mpjpe += e.sum().item<double>();
+    frames += e.numel();
+  }
+  model.train(was_training);
+  m.windows = n;
+  m.recon_mse = sum_recon / n;
+  m.commit = sum_commit / n;
+  m.mpjpe_mm = 1000.0 * sum_mpjpe / std::max<int64_t>(frames, 1);
+  return m;
+}
+
+VqvaeTrainResult train_vqvae(const VqvaeConfig& cfg, const at::Tensor& train_in, const at::Tensor& val_in,
+                             const at::Tensor& mean, const at::Tensor& std, const VqvaeTrainOptions& opt) {
+  check_windows(train_in, "train");
+  check_windows(val_in, "val");
+  if (!train_in.defined() || train_in.size(0) == 0) throw std::invalid_argument("train_vqvae: no training windows");
+  if (opt.out_dir.empty()) throw std::invalid_argument("train_vqvae: out_dir is empty");
+  const auto& tc = cfg.train;
+  const auto train = crop(train_in, cfg.frames_per_code());
+  const auto val = crop(val_in, cfg.frames_per_code());
+  const auto mean_t = mean.to(torch::kFloat).reshape({kFeatureDim});
+  const auto std_t = std.to(torch::kFloat).reshape({kFeatureDim});
+
+  fs::create_directories(opt.out_dir);
+  Checkpoint ckpt{fs::path(opt.out_dir) / "checkpoint"};
+  const bool resuming = opt.resume && ckpt.exists();
+  auto log = make_logger(opt.out_dir, resuming, opt.console);
+
+  torch::set_num_threads(tc.threads);
+  torch::manual_seed(tc.seed);
+  auto model = make_vqvae(cfg);
+  model->train();
+  torch::optim::Adam adam(model->parameters(), torch::optim::AdamOptions(tc.lr));
+  const int64_t n = train.size(0);
+  const int64_t batch = std::min<int64_t>(tc.batch, n);
+  if (batch < tc.batch) log->warn("batch {} exceeds the {} training windows; using {}", tc.batch, n, batch);
+  WindowSampler sampler(n, batch, tc.seed);
+  const int64_t epoch_steps = std::max<int64_t>(1, n / batch);
+  const int64_t val_every = tc.val_every > 0 ? tc.val_every : epoch_steps;
+
+  int step = 0;
+  if (resuming) {
+    step = ckpt.load(*model, adam, sampler, cfg);
+    log->info("resumed from {} at step {}", ckpt.dir.string(), step);
+  } else if (opt.resume) {
+    log->warn("resume requested but {} has no checkpoint; starting fresh", ckpt.dir.string());
+  }
+  log->info("vqvae '{}' ({}): {} parameters, {} parts x {} codes x {} dims, width {}; {} train / {} val windows of {} "
+            "frames; batch {}, lr {}, {} steps ({} per epoch), threads {}",
+            cfg.name, model->kind(), model->parameter_count(), model->num_parts(), cfg.codebook_size, cfg.code_dim,
+            cfg.width, n, val.defined() ? val.size(0) : 0, train.size(1), batch, tc.lr, tc.steps, epoch_steps,
+            tc.threads);
+
+  VqvaeTrainResult res;
+  const auto t_start = Clock::now();
+  auto t_last = t_start;
+  int step_last = step;
+  double acc_loss = 0, acc_recon = 0, acc_commit = 0, acc_joint = 0;
+  int acc_n = 0;
+  const bool joint_loss = tc.joint_loss_weight > 0;
+  // Codes chosen at least once since the last progress line ("usage"), per part.
+  auto codes_seen = torch::zeros({model->num_parts(), cfg.codebook_size}, torch::kBool);
+
+  auto validate = [&]() {
+    res.val = evaluate_vqvae(*model, val, mean_t, std_t, 64, tc.val_max_windows);
+    if (res.val.windows > 0) {
+      log->info("val step {} epoch {}: recon {:.5f} commit {:.3g} mpjpe {:.2f} mm ({} windows)", step, sampler.epoch(),
+                res.val.recon_mse, res.val.commit, res.val.mpjpe_mm, res.val.windows);
+    }
+  };
+
+  while (step < tc.steps) {
+    if (opt.stop_at_step > 0 && step >= opt.stop_at_step) break;
+    const auto idx = sampler.next();
+    const auto x = train.index_select(0, torch::tensor(idx, torch::kLong));
+    const auto out = model->forward(x);
+    const auto recon = torch::mse_loss(out.recon, x);
+    auto loss = recon + cfg.commit_beta * out.commit;
+    at::Tensor joint;
+    if (joint_loss) {
+      at::Tensor gt;
+      {
+        torch::NoGradGuard ng;
+        gt = root_relative(features_to_joints(x, mean_t, std_t));
+      }
+      joint = torch::mse_loss(root_relative(features_to_joints(out.recon, mean_t, std_t)), gt);
+      loss = loss + tc.joint_loss_weight * joint;
+    }
+    adam.zero_grad();
+    loss.backward();
+    adam.step();
+    ++step;
+
+    const double l = loss.item<double>();
+    res.loss.push_back(l);
+    acc_loss += l;
+    acc_recon += recon.item<double>();
+    acc_commit += out.commit.item<double>();
+    if (joint_loss) acc_joint += joint.item<double>();
+    ++acc_n;
+    for (int p = 0; p < model->num_parts(); ++p) {
+      codes_seen[p].index_fill_(0, out.indices.select(1, p).reshape({-1}), true);
+    }
+    if (step % tc.log_every == 0 || step == tc.steps) {
+      const auto now = Clock::now();
+      const double dt = std::chrono::duration<double>(now - t_last).count();
+      const double rate = dt > 0 ? (step - step_last) / dt : 0;
+      double alive = 0;
+      for (double u : model->codebook_alive()) alive += u;
+      alive /= model->num_parts();
+      const double used = codes_seen.to(torch::kDouble).mean().item<double>();
+      const double ppl = out.perplexity.mean().item<double>();
+      log->info("step {}/{} loss {:.5f} recon {:.5f} commit {:.3g}{} usage {:.1f}% alive {:.1f}% ppl {:.1f} "
+                "{:.2f} steps/s eta {}",
+                step, tc.steps, acc_loss / acc_n, acc_recon / acc_n, acc_commit / acc_n,
+                joint_loss ? fmt::format(" joint {:.3g}", acc_joint / acc_n) : std::string(), 100.0 * used,
+                100.0 * alive, ppl, rate, format_duration(rate > 0 ? (tc.steps - step) / rate : -1));
+      codes_seen.zero_();
+      t_last = now;
+      step_last = step;
+      acc_loss = acc_recon = acc_commit = acc_joint = 0;
+      acc_n = 0;
+    }
+    if (step % val_every == 0 && step < tc.steps) validate();
+    if (tc.checkpoint_every > 0 && step % tc.checkpoint_every == 0 && step < tc.steps) {
+      ckpt.save(*model, adam, step, sampler, cfg);
+    }
+  }
+
+  res.step = step;
+  res.seconds = std::chrono::duration<double>(Clock::now() - t_start).count();
+  res.steps_per_s = res.seconds > 0 ? res.loss.size() / res.seconds : 0;
+  res.finished = step >= tc.steps;
+  if (!res.finished) {
+    ckpt.save(*model, adam, step, sampler, cfg);
+    log->info("stopped at step {} (checkpoint {}); resume to continue", step, ckpt.dir.string());
+    model->eval();
+    res.model = model;
+    return res;
+  }
+
+  validate();
+  nlohmann::json training = {{"dataset_manifest_sha256", opt.dataset_manifest_sha256},
+                             {"dataset_dir", opt.dataset_dir},
+                             {"steps", step},
+                             {"epochs", static_cast<double>(step) / epoch_steps},
+                             {"train_windows", n},
+                             {"val_windows", val.defined() ? val.size(0) : 0},
+                             {"frames", train.size(1)},
+                             {"seconds_last_run", res.seconds},
+                             {"steps_per_s_last_run", res.steps_per_s},
+                             {"threads", tc.threads},
+                             {"seed", tc.seed}};
+  nlohmann::json final_metrics = {{"codebook_alive", model->codebook_alive()}};
+  if (!res.loss.empty()) final_metrics["train_loss_last_step"] = res.loss.back();
+  if (res.val.windows > 0) {
+    final_metrics["val_recon_mse"] = res.val.recon_mse;
+    final_metrics["val_commit"] = res.val.commit;
+    final_metrics["val_mpjpe_mm"] = res.val.mpjpe_mm;
+    final_metrics["val_windows_used"] = res.val.windows;
+  }
+  training["final"] = final_metrics;
+  model->eval();
+  save_vqvae(opt.out_dir, *model, mean_t, std_t, training);
+  if (!opt.keep_checkpoint) fs::remove_all(ckpt.dir);
+  log->info("finished {} steps in {}; model written to {}", step, format_duration(res.seconds), opt.out_dir);
+  res.model = model;
+  return res;
+}
+
+}  // namespace ego4o::model
