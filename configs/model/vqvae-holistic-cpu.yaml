@@ -1,12 +1,13 @@
-# Single-codebook VQ-VAE (seed §10) at the cpu preset's budget: one encoder over all 263 dims,
-# the same total latent width (6 x 32 = 192 channels) and total codes (6 x 512 = 3072) as vqvae-cpu.yaml.
+# Single-codebook VQ-VAE (seed section 10) at the cpu preset's budget: one encoder over all 263 dims,
+# the same total latent width (6 x 32 = 192 channels) and total codes (6 x 256 = 1536) as vqvae-cpu.yaml,
+# the same steps, batch and learning rate.
 name: holistic-cpu
 mode: holistic
 feature_dim: 263
 part_dims: [7, 60, 48, 48, 50, 50]
-width: 128
+width: 64
 code_dim: 192                   # the part model's total latent width, 6 x 32
-codebook_size: 3072             # the part model's total codes, 6 x 512
+codebook_size: 1536             # the part model's total codes, 6 x 256
 down_t: 2
 depth: 3
 dilation_growth: 3
@@ -14,13 +15,13 @@ latent_window_norm: true
 ema_decay: 0.99
 commit_beta: 1.0
 train:
-  lr: 5.0e-4                    # above the paper's 1e-4 for a short run (a 125-step probe: 1e-3 beat 3e-4)
-  batch: 64
-  steps: 3000
+  lr: 5.0e-4
+  batch: 32
+  steps: 2000
   joint_loss_weight: 0.0
   seed: 1234
   checkpoint_every: 500
   log_every: 25
-  val_every: 500
+  val_every: 250
   val_max_windows: 1024
   threads: 2
