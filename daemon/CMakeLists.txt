@@ -11,6 +11,16 @@ target_compile_options(ego4o_daemon_lib PRIVATE ${EGO4O_WARNINGS})
 add_executable(ego4o
   main.cpp
   cmd_doctor.cpp
+  cmd_dataset.cpp
+  cmd_train.cpp
+  cmd_eval.cpp
+  capture_estimator.cpp
+  tensors.cpp
 )
-target_link_libraries(ego4o PRIVATE ego4o_daemon_lib "${TORCH_LIBRARIES}" cppzmq CLI11::CLI11 ${CMAKE_DL_LIBS})
+target_link_libraries(ego4o PRIVATE ego4o_daemon_lib ego4o_dataset ego4o_model ego4o_capture "${TORCH_LIBRARIES}" cppzmq CLI11::CLI11 ${CMAKE_DL_LIBS})
 target_compile_options(ego4o PRIVATE ${EGO4O_WARNINGS})
+
+# The capture daemon: its runtime library (no libtorch) and the serve/tap/record/replay subcommands.
+add_subdirectory(runtime)
+target_sources(ego4o PRIVATE cmd_serve.cpp cmd_tap.cpp cmd_record.cpp cmd_replay.cpp)
+target_link_libraries(ego4o PRIVATE ego4o_runtime)

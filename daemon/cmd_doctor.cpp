@@ -72,11 +72,11 @@ int run_doctor(int threads) {
 
 }  // namespace
 
-void add_doctor_command(CLI::App& app) {
+void add_doctor_command(CLI::App& app, int& rc) {
   auto* cmd = app.add_subcommand("doctor", "Print the libraries, BLAS, threads and data this build found");
   auto threads = std::make_shared<int>(0);
   cmd->add_option("--threads", *threads, "Set torch intra-op threads before reporting (0 = leave default)");
-  cmd->callback([threads] { std::exit(run_doctor(*threads)); });
+  cmd->callback([threads, &rc] { rc = run_doctor(*threads); });
 }
 
 }  // namespace ego4o::daemon

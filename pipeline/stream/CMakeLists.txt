@@ -1,4 +1,4 @@
-# ego4o_stream: samples, ring buffers, resampling, stillness, calibration, tokenizer (no libtorch, no ZeroMQ).
+# ego4o_stream: samples, ring buffers, resampling, stillness, calibration, tokenizer, the estimator seam (no libtorch, no ZeroMQ).
 find_package(Threads REQUIRED)
 add_library(ego4o_stream STATIC
   frame_pool.cpp
@@ -6,6 +6,7 @@ add_library(ego4o_stream STATIC
   stillness.cpp
   calibration.cpp
   tokenizer.cpp
+  estimator.cpp
 )
 target_include_directories(ego4o_stream PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(ego4o_stream PUBLIC ego4o_core Threads::Threads)

@@ -1,0 +1,33 @@
+# Multi-modal encoder sized to train on a 2-core CPU in about half an hour, against configs/model/vqvae-cpu.yaml
+# (K = 512 codes per part). Same architecture as encoder-paper.yaml: narrower, 2 + 2 layers.
+name: cpu
+d_model: 128
+heads: 4
+layers1: 2
+ffn1: 512
+width2: 128
+heads2: 4
+layers2: 2
+ffn2: 512
+dropout: 0.1
+text_dim: 512
+image_dim: 512
+slot_embedding: false
+max_token_steps: 64
+gumbel_tau: 1.0
+loss: code
+lambda: 1.0
+train:
+  lr: 3.0e-4                    # higher than the paper's 1e-4: a short run
+  batch: 16
+  epochs: 0
+  steps: 1200                   # the budget; configs/model/baseline-cpu.yaml gets the same steps x batch
+  seed: 1234
+  setups: train
+  noisy_input: true
+  grad_clip: 0.0
+  checkpoint_every: 200
+  log_every: 25
+  val_every: 200
+  val_max_windows: 0
+  threads: 1                    # one thread: on this shared 2-core machine 2 threads ran 3-4x slower under load (OpenMP waits)

@@ -1,0 +1,94 @@
+// `ego4o eval recon|capture`: accuracy of a VQ-VAE's reconstruction or of a capture model per IMU setup.
+#include <torch/torch.h>
+
+#include <fstream>
+#include <iostream>
+#include <memory>
+
+#include "daemon/commands.h"
+#include "pipeline/capture/capture_eval.h"
+#include "pipeline/capture/capture_model.h"
+#include "pipeline/capture/imu_setups.h"
+#include "pipeline/dataset/dataset.h"
+#include "pipeline/model/vqvae.h"
+#include "pipeline/model/vqvae_io.h"
+
+namespace ego4o::daemon {
+
+namespace {
+
+struct EvalArgs {
+  std::string model, data, json, dump, split = "val", setups = "all", noise = "off";
+  int64_t max_windows = 0;
+  int threads = 2;
+};
+
+const dataset::Split& pick_split(const dataset::Dataset& d, const std::string& name) {
+  return name == "train" ? d.train : d.val;
+}
+
+void write_json(const std::string& path, const nlohmann::json& j) {
+  if (path.empty()) return;
+  std::ofstream out(path);
+  if (!out) throw std::runtime_error(path + ": cannot write");
+  out << j.dump(2) << "\n";
+  std::cout << "wrote " << path << "\n";
+}
+
+int run_recon(const EvalArgs& a) {
+  torch::set_num_threads(a.threads);
+  const auto vq = model::load_vqvae(capture::find_vqvae_dir(a.model));
+  const auto d = dataset::load_dataset(a.data);
+  capture::ReconEvalOptions opt;
+  opt.max_windows = a.max_windows;
+  opt.dump_dir = a.dump;
+  const auto rep = capture::evaluate_reconstruction(*vq.model, vq.mean, vq.std, pick_split(d, a.split), d.descriptions,
+                                                    d.fps, opt);
+  std::cout << rep.to_markdown();
+  write_json(a.json, rep.to_json());
+  return 0;
+}
+
+int run_capture(const EvalArgs& a) {
+  torch::set_num_threads(a.threads);
+  auto m = capture::load_capture_model(a.model);
+  const auto d = dataset::load_dataset(a.data);
+  capture::CaptureEvalOptions opt;
+  opt.setups = a.setups == "all" ? capture::training_setups() : capture::parse_setups(a.setups);
+  opt.noisy = a.noise == "on";
+  opt.max_windows = a.max_windows;
+  opt.dump_dir = a.dump;
+  opt.log_progress = true;
+  const auto rep = capture::evaluate_capture(*m, pick_split(d, a.split), d.fps, opt);
+  std::cout << rep.to_markdown();
+  write_json(a.json, rep.to_json());
+  return 0;
+}
+
+void common_options(CLI::App* c, EvalArgs& a) {
+  c->add_option("--model", a.model, "Model directory")->required()->check(CLI::ExistingDirectory);
+  c->add_option("--data", a.data, "Dataset folder")->required()->check(CLI::ExistingDirectory);
+  c->add_option("--split", a.split, "Which split to evaluate")->check(CLI::IsMember({"val", "train"}));
+  c->add_option("--json", a.json, "Also write the report as JSON to this file");
+  c->add_option("--dump", a.dump, "Write ground-truth and predicted joints per window to this folder");
+  c->add_option("--max-windows", a.max_windows, "Evaluate an evenly spaced subset of this many windows");
+  c->add_option("--threads", a.threads, "Torch intra-op threads")->check(CLI::Range(1, 64));
+}
+
+}  // namespace
+
+void add_eval_command(CLI::App& app, int& rc) {
+  auto* ev = app.add_subcommand("eval", "Evaluate a model on a built dataset (MPJPE, PA-MPJPE, jitter)");
+  ev->require_subcommand(1);
+  auto args = std::make_shared<EvalArgs>();
+  auto* recon = ev->add_subcommand("recon", "VQ-VAE reconstruction accuracy, overall and per description");
+  common_options(recon, *args);
+  recon->callback([args, &rc] { rc = run_recon(*args); });
+  auto* cap = ev->add_subcommand("capture", "Capture accuracy per IMU setup (the seed's Table 5 layout)");
+  common_options(cap, *args);
+  cap->add_option("--setups", args->setups, "all (24 + all five), or a list such as H,LW+RW,all");
+  cap->add_option("--noise", args->noise, "Evaluate on the noise-augmented IMUs")->check(CLI::IsMember({"on", "off"}));
+  cap->callback([args, &rc] { rc = run_capture(*args); });
+}
+
+}  // namespace ego4o::daemon

@@ -1,0 +1,117 @@
+// `ego4o train vqvae|encoder|baseline`: train a model on a built dataset into a model directory.
+#include <torch/torch.h>
+
+#include <iostream>
+#include <memory>
+
+#include "daemon/commands.h"
+#include "daemon/tensors.h"
+#include "pipeline/capture/capture_config.h"
+#include "pipeline/capture/capture_model.h"
+#include "pipeline/capture/train_capture.h"
+#include "pipeline/dataset/dataset.h"
+#include "pipeline/model/vqvae_io.h"
+#include "pipeline/model/vqvae.h"
+#include "pipeline/model/vqvae_config.h"
+#include "pipeline/model/vqvae_train.h"
+
+namespace ego4o::daemon {
+
+namespace {
+
+struct TrainArgs {
+  std::string config, data, out, vqvae;
+  bool resume = false;
+  int stop_at_step = 0;
+  int threads = 0;
+};
+
+int run_train_vqvae(const TrainArgs& a) {
+  model::VqvaeConfig cfg = model::load_vqvae_config(a.config);
+  if (a.threads > 0) cfg.train.threads = a.threads;
+  const dataset::Dataset d = dataset::load_dataset(a.data);
+  std::cout << "dataset " << a.data << ": " << d.train.windows << " train, " << d.val.windows << " val windows of "
+            << d.train.frames << " frames\n";
+  const auto [mean, std] = stats_tensors(d);
+  const at::Tensor train = normalized_features(d.train, mean, std);
+  const at::Tensor val = normalized_features(d.val, mean, std);
+  model::VqvaeTrainOptions opt;
+  opt.out_dir = a.out;
+  opt.resume = a.resume;
+  opt.dataset_manifest_sha256 = d.manifest_sha256;
+  opt.dataset_dir = a.data;
+  opt.stop_at_step = a.stop_at_step;
+  const auto r = model::train_vqvae(cfg, train, val, mean, std, opt);
+  std::cout << (r.finished ? "finished" : "stopped") << " at step " << r.step << " (" << r.steps_per_s
+            << " steps/s); val recon MSE " << r.val.recon_mse << ", MPJPE " << r.val.mpjpe_mm << " mm\n";
+  return 0;
+}
+
+int run_train_capture(const TrainArgs& a, bool baseline) {
+  const dataset::Dataset d = dataset::load_dataset(a.data);
+  std::cout << "dataset " << a.data << ": " << d.train.windows << " train, " << d.val.windows << " val windows\n";
+  capture::CaptureTrainOptions opt;
+  opt.out_dir = a.out;
+  opt.resume = a.resume;
+  opt.stop_at_step = a.stop_at_step;
+  capture::CaptureTrainResult r;
+  if (baseline) {
+    auto cfg = capture::load_baseline_config(a.config);
+    if (a.threads > 0) cfg.train.threads = a.threads;
+    r = capture::train_baseline(cfg, d, opt);
+  } else {
+    auto cfg = capture::load_encoder_config(a.config);
+    if (a.threads > 0) cfg.train.threads = a.threads;
+    const model::LoadedVqvae vq = model::load_vqvae(capture::find_vqvae_dir(a.vqvae));
+    r = capture::train_encoder(cfg, vq, d, opt);
+  }
+  std::cout << (r.finished ? "finished" : "stopped") << " at step " << r.step << "/" << r.total_steps << " ("
+            << r.steps_per_s << " steps/s); val MPJPE " << r.val.mpjpe_mm << " mm over " << r.val.windows
+            << " windows\n";
+  return 0;
+}
+
+}  // namespace
+
+void add_train_command(CLI::App& app, int& rc) {
+  auto* train = app.add_subcommand("train", "Train a model (vqvae, encoder, baseline) on a built dataset");
+  train->require_subcommand(1);
+  auto args = std::make_shared<TrainArgs>();
+  auto* vq = train->add_subcommand("vqvae", "Train the part-aware (or holistic) VQ-VAE");
+  vq->add_option("--config", args->config, "Model preset, e.g. configs/model/vqvae-cpu.yaml")
+      ->required()
+      ->check(CLI::ExistingFile);
+  vq->add_option("--data", args->data, "Dataset folder (ego4o dataset build)")->required()->check(CLI::ExistingDirectory);
+  vq->add_option("--out", args->out, "Model directory to write")->required();
+  vq->add_flag("--resume", args->resume, "Continue from MODEL_DIR/checkpoint");
+  vq->add_option("--stop-at-step", args->stop_at_step, "Checkpoint and stop at this step (resume later)");
+  vq->add_option("--threads", args->threads, "Torch intra-op threads (default: the config's)");
+  vq->callback([args, &rc] { rc = run_train_vqvae(*args); });
+
+  auto* enc = train->add_subcommand("encoder", "Train the multi-modal encoder against a frozen VQ-VAE");
+  enc->add_option("--config", args->config, "Encoder preset, e.g. configs/model/encoder-cpu.yaml")
+      ->required()
+      ->check(CLI::ExistingFile);
+  enc->add_option("--vqvae", args->vqvae, "The VQ-VAE model directory whose codes and decoder are used")
+      ->required()
+      ->check(CLI::ExistingDirectory);
+  enc->add_option("--data", args->data, "Dataset folder")->required()->check(CLI::ExistingDirectory);
+  enc->add_option("--out", args->out, "Model directory to write (holds a copy of the VQ-VAE)")->required();
+  enc->add_flag("--resume", args->resume, "Continue from MODEL_DIR/checkpoint");
+  enc->add_option("--stop-at-step", args->stop_at_step, "Checkpoint and stop at this step (resume later)");
+  enc->add_option("--threads", args->threads, "Torch intra-op threads (default: the config's)");
+  enc->callback([args, &rc] { rc = run_train_capture(*args, false); });
+
+  auto* base = train->add_subcommand("baseline", "Train the IMUPoser-style peer baseline (BiLSTM)");
+  base->add_option("--config", args->config, "Baseline preset, e.g. configs/model/baseline-cpu.yaml")
+      ->required()
+      ->check(CLI::ExistingFile);
+  base->add_option("--data", args->data, "Dataset folder")->required()->check(CLI::ExistingDirectory);
+  base->add_option("--out", args->out, "Model directory to write")->required();
+  base->add_flag("--resume", args->resume, "Continue from MODEL_DIR/checkpoint");
+  base->add_option("--stop-at-step", args->stop_at_step, "Checkpoint and stop at this step (resume later)");
+  base->add_option("--threads", args->threads, "Torch intra-op threads (default: the config's)");
+  base->callback([args, &rc] { rc = run_train_capture(*args, true); });
+}
+
+}  // namespace ego4o::daemon

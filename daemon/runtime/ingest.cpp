@@ -1,0 +1,107 @@
+// IngestSink: arrival-ordered items in per-sensor rings, drop-oldest (live) or waiting for room (lossless).
+#include "daemon/runtime/ingest.h"
+
+#include <algorithm>
+#include <iterator>
+
+namespace ego4o::runtime {
+
+IngestSink::IngestSink(size_t ring_capacity, bool lossless, size_t camera_capacity, size_t event_capacity)
+    : lossless_(lossless), camera_(camera_capacity), events_(event_capacity) {
+  for (auto& r : imu_) r = std::make_unique<stream::DropOldestRing<IngestItem>>(ring_capacity);
+}
+
+void IngestSink::signal() {
+  {
+    std::lock_guard lock(mu_);
+    signalled_ = true;
+  }
+  data_cv_.notify_one();
+}
+
+template <typename Ring>
+void IngestSink::push_into(Ring& ring, IngestItem item) {
+  if (lossless_ && ring.size() >= ring.capacity()) {
+    waits_.fetch_add(1, std::memory_order_relaxed);
+    std::unique_lock lock(mu_);
+    signalled_ = true;  // make sure the pipeline is awake to drain
+    data_cv_.notify_one();
+    room_cv_.wait(lock, [&] { return released_ || ring.size() < ring.capacity(); });
+  }
+  item.order = order_.fetch_add(1, std::memory_order_relaxed);
+  ring.push(std::move(item));
+  signal();
+}
+
+void IngestSink::push_imu(const stream::ImuSample& s) {
+  const int loc = core::index_of(s.location);
+  if (loc < 0 || loc >= core::kNumImuLocations) return;  // a driver bug; never index out of range
+  push_into(*imu_[loc], IngestItem{0, s.host_t_ns, s});
+}
+
+void IngestSink::push_frame(const stream::CameraFrame& f) {
+  stream::CameraFrame meta = f;
+  meta.pixels = {};  // only the metadata goes on (see the class comment)
+  push_into(camera_, IngestItem{0, f.host_t_ns, std::move(meta)});
+}
+
+void IngestSink::push_event(const drivers::DriverEvent& e) { push_into(events_, IngestItem{0, e.host_t_ns, e}); }
+
+void IngestSink::wait(std::chrono::milliseconds timeout) {
+  std::unique_lock lock(mu_);
+  data_cv_.wait_for(lock, timeout, [&] { return signalled_; });
+  signalled_ = false;
+}
+
+size_t IngestSink::drain(std::vector<IngestItem>& out) {
+  size_t n = 0;
+  for (auto& r : imu_) n += r->drain(out);
+  n += camera_.drain(out);
+  n += events_.drain(out);
+  if (lossless_ && n > 0) {
+    std::lock_guard lock(mu_);  // pairs with the waiters' predicate check
+    room_cv_.notify_all();
+  }
+  return n;
+}
+
+void IngestSink::wake() { signal(); }
+
+void IngestSink::release() {
+  {
+    std::lock_guard lock(mu_);
+    released_ = true;
+  }
+  room_cv_.notify_all();
+}
+
+IngestCounters IngestSink::counters() const {
+  IngestCounters c;
+  for (int i = 0; i < core::kNumImuLocations; ++i) c.imu[i] = imu_[i]->counters();
+  c.camera = camera_.counters();
+  c.events = events_.counters();
+  c.waits = waits_.load(std::memory_order_relaxed);
+  return c;
+}
+
+void ArrivalOrder::order(std::vector<IngestItem>& batch, bool last) {
+  if (!held_.empty()) {
+    batch.insert(batch.end(), std::make_move_iterator(held_.begin()), std::make_move_iterator(held_.end()));
+    held_.clear();
+  }
+  std::sort(batch.begin(), batch.end(), [](const IngestItem& a, const IngestItem& b) { return a.order < b.order; });
+  size_t n = 0;
+  while (n < batch.size() && batch[n].order == next_) {
+    ++n;
+    ++next_;
+  }
+  if (last) {
+    if (!batch.empty()) next_ = std::max(next_, batch.back().order + 1);
+  } else if (n < batch.size()) {
+    held_.assign(std::make_move_iterator(batch.begin() + static_cast<std::ptrdiff_t>(n)),
+                 std::make_move_iterator(batch.end()));
+    batch.resize(n);
+  }
+}
+
+}  // namespace ego4o::runtime

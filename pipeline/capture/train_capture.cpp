@@ -1,0 +1,642 @@
+// Training loops of the encoder (Eq. 1 against the frozen VQ-VAE) and the IMUPoser baseline: shared sampler,
+// subset draws, progress lines, validation, checkpoints and resume (ego4o-code.md §2, imu-synthesis.md §3-4).
+#include "pipeline/capture/train_capture.h"
+
+#include <spdlog/sinks/basic_file_sink.h>
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
+#include <torch/torch.h>
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <random>
+#include <sstream>
+
+#include "pipeline/capture/capture_model.h"
+#include "pipeline/capture/imu_setups.h"
+#include "pipeline/capture/inputs.h"
+#include "pipeline/dataset/dataset.h"
+#include "pipeline/model/recover.h"
+#include "pipeline/model/vqvae.h"
+#include "pipeline/model/vqvae_io.h"
+
+namespace ego4o::capture {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// Batches of window indices from a fresh shuffle every epoch, the last partial batch dropped; own RNG so
+// that its state can be checkpointed exactly (the same scheme as the VQ-VAE trainer).
+class WindowSampler {
+ public:
+  WindowSampler(int64_t windows, int64_t batch, uint64_t seed) : n_(windows), batch_(batch), rng_(seed) { shuffle(); }
+
+  std::vector<int64_t> next() {
+    if (cursor_ + batch_ > n_) {
+      ++epoch_;
+      shuffle();
+    }
+    std::vector<int64_t> b(perm_.begin() + cursor_, perm_.begin() + cursor_ + batch_);
+    cursor_ += batch_;
+    return b;
+  }
+
+  json state() const {
+    std::ostringstream s;
+    s << rng_;
+    return {{"rng", s.str()}, {"perm", perm_}, {"cursor", cursor_}, {"epoch", epoch_}};
+  }
+
+  void restore(const json& j) {
+    std::istringstream s(j.at("rng").get<std::string>());
+    s >> rng_;
+    perm_ = j.at("perm").get<std::vector<int64_t>>();
+    cursor_ = j.at("cursor").get<int64_t>();
+    epoch_ = j.at("epoch").get<int64_t>();
+    if (static_cast<int64_t>(perm_.size()) != n_) throw std::runtime_error("checkpoint sampler has another window count");
+  }
+
+  int64_t epoch() const { return epoch_; }
+
+ private:
+  void shuffle() {
+    perm_.resize(n_);
+    for (int64_t i = 0; i < n_; ++i) perm_[i] = i;
+    for (int64_t i = n_ - 1; i > 0; --i) std::swap(perm_[i], perm_[rng_() % static_cast<uint64_t>(i + 1)]);
+    cursor_ = 0;
+  }
+
+  int64_t n_, batch_;
+  std::mt19937_64 rng_;
+  std::vector<int64_t> perm_;
+  int64_t cursor_ = 0, epoch_ = 0;
+};
+
+// Each sample's active set, uniform over the configured setups (ego4o-code.md §2: uniform over 25 keys).
+class SetupSampler {
+ public:
+  SetupSampler(std::vector<ImuSetup> setups, uint64_t seed) : setups_(std::move(setups)), rng_(seed ^ 0x5e7095ull) {}
+  std::vector<core::ImuMask> draw(size_t n) {
+    std::vector<core::ImuMask> out(n);
+    for (auto& m : out) m = setups_[rng_() % setups_.size()].mask;
+    return out;
+  }
+  // The fixed validation schedule: window w gets setup w mod n.
+  core::ImuMask scheduled(int64_t window) const { return setups_[static_cast<size_t>(window) % setups_.size()].mask; }
+  std::string state() const {
+    std::ostringstream s;
+    s << rng_;
+    return s.str();
+  }
+  void restore(const std::string& st) {
+    std::istringstream s(st);
+    s >> rng_;
+  }
+  size_t size() const { return setups_.size(); }
+
+ private:
+  std::vector<ImuSetup> setups_;
+  std::mt19937_64 rng_;
+};
+
+std::string format_duration(double s) {
+  if (!(s >= 0) || s > 1e7) return "?";
+  const auto t = static_cast<int64_t>(s + 0.5);
+  char buf[32];
+  if (t >= 3600) {
+    std::snprintf(buf, sizeof buf, "%ldh%02ldm", static_cast<long>(t / 3600), static_cast<long>(t / 60 % 60));
+  } else {
+    std::snprintf(buf, sizeof buf, "%ldm%02lds", static_cast<long>(t / 60), static_cast<long>(t % 60));
+  }
+  return buf;
+}
+
+at::Tensor generator_state() {
+  auto gen = at::detail::getDefaultCPUGenerator();
+  std::lock_guard<std::mutex> lock(gen.mutex());
+  return gen.get_state();
+}
+
+void set_generator_state(const at::Tensor& s) {
+  auto gen = at::detail::getDefaultCPUGenerator();
+  std::lock_guard<std::mutex> lock(gen.mutex());
+  gen.set_state(s);
+}
+
+std::shared_ptr<spdlog::logger> make_logger(const std::string& out_dir, bool append, bool console) {
+  std::vector<spdlog::sink_ptr> sinks;
+  sinks.push_back(std::make_shared<spdlog::sinks::basic_file_sink_mt>((fs::path(out_dir) / "train.log").string(), !append));
+  if (console) sinks.push_back(std::make_shared<spdlog::sinks::stdout_color_sink_mt>());
+  auto log = std::make_shared<spdlog::logger>("capture-train", sinks.begin(), sinks.end());
+  log->set_pattern("[%Y-%m-%d %H:%M:%S.%e] [%l] %v");
+  log->flush_on(spdlog::level::info);
+  return log;
+}
+
+// One split as tensors: imu [N, T, 5, 12] (views of the dataset's buffers), normalised features and joints,
+// frames cut to a multiple of 4 (the token step) so that both models see the same frames.
+struct SplitTensors {
+  at::Tensor imu, features, joints;
+  int64_t windows() const { return imu.defined() ? imu.size(0) : 0; }
+};
+
+SplitTensors split_tensors(const dataset::Split& s, bool noisy, const at::Tensor& mean, const at::Tensor& std,
+                           const char* name) {
+  SplitTensors out;
+  if (s.windows == 0) return out;
+  const int64_t n = s.windows, t = s.frames, t4 = t - t % kFramesPerToken;
+  if (t4 <= 0) throw std::invalid_argument(std::string(name) + " split: windows shorter than one token step");
+  const auto& imu = noisy && !s.imu_noisy.empty() ? s.imu_noisy : s.imu;
+  const int64_t expect_imu = n * t * dataset::kImuLocations * dataset::kImuValues;
+  if (static_cast<int64_t>(imu.size()) != expect_imu || static_cast<int64_t>(s.features.size()) != n * t * 263 ||
+      static_cast<int64_t>(s.joints.size()) != n * t * 22 * 3) {
+    throw std::invalid_argument(std::string(name) + " split: tensor sizes do not match windows x frames");
+  }
+  auto* imu_p = const_cast<float*>(imu.data());
+  out.imu = torch::from_blob(imu_p, {n, t, dataset::kImuLocations, dataset::kImuValues}, torch::kFloat).narrow(1, 0, t4);
+  out.joints = torch::from_blob(const_cast<float*>(s.joints.data()), {n, t, 22, 3}, torch::kFloat).narrow(1, 0, t4);
+  const auto raw = torch::from_blob(const_cast<float*>(s.features.data()), {n, t, 263}, torch::kFloat).narrow(1, 0, t4);
+  out.features = model::normalise_features(raw, mean, std).contiguous();
+  return out;
+}
+
+// What differs between the encoder and the baseline; the loop, checkpoints and logs are shared.
+struct StepResult {
+  at::Tensor loss;
+  std::vector<std::pair<const char*, double>> terms;  // logged means, e.g. ce, recon, acc
+};
+
+struct TrainHooks {
+  std::string kind;             // "encoder" | "baseline"
+  torch::nn::Module* module = nullptr;
+  json architecture;            // must match to resume
+  std::function<StepResult(const at::Tensor& idx, const at::Tensor& active)> step;
+  std::function<CaptureValMetrics()> validate;
+};
+
+struct Checkpoint {
+  fs::path dir;
+  bool exists() const { return fs::exists(dir / "state.json"); }
+
+  void save(torch::nn::Module& module, torch::optim::Adam& opt, int step, const WindowSampler& sampler,
+            const SetupSampler& setups, const TrainHooks& hooks) const {
+    const fs::path tmp = dir.string() + ".tmp";
+    fs::remove_all(tmp);
+    fs::create_directories(tmp);
+    model::save_module_weights(module, (tmp / "model.pt").string());
+    torch::serialize::OutputArchive oa;
+    opt.save(oa);
+    oa.save_to((tmp / "optimizer.pt").string());
+    torch::serialize::OutputArchive ra;
+    ra.write("torch_rng", generator_state());
+    ra.save_to((tmp / "rng.pt").string());
+    const json st = {{"kind", hooks.kind},
+                     {"step", step},
+                     {"sampler", sampler.state()},
+                     {"setup_rng", setups.state()},
+                     {"architecture", hooks.architecture}};
+    std::ofstream((tmp / "state.json").string()) << st.dump() << "\n";
+    fs::remove_all(dir);
+    fs::rename(tmp, dir);
+  }
+
+  int load(torch::nn::Module& module, torch::optim::Adam& opt, WindowSampler& sampler, SetupSampler& setups,
+           const TrainHooks& hooks) const {
+    const auto state_file = (dir / "state.json").string();
+    json st;
+    try {
+      std::ifstream f(state_file);
+      st = json::parse(f);
+    } catch (const json::exception& e) {
+      throw std::runtime_error(state_file + ": unreadable checkpoint state: " + e.what());
+    }
+    if (st.value("kind", "") != hooks.kind || st.at("architecture") != hooks.architecture) {
+      throw std::runtime_error(state_file + ": the checkpoint was trained with another model or architecture");
+    }
+    model::load_module_weights(module, (dir / "model.pt").string());
+    torch::serialize::InputArchive oa;
+    oa.load_from((dir / "optimizer.pt").string());
+    opt.load(oa);
+    torch::serialize::InputArchive ra;
+    ra.load_from((dir / "rng.pt").string());
+    at::Tensor rng;
+    ra.read("torch_rng", rng);
+    set_generator_state(rng);
+    sampler.restore(st.at("sampler"));
+    setups.restore(st.at("setup_rng").get<std::string>());
+    return st.at("step").get<int>();
+  }
+};
+
+json val_json(const CaptureValMetrics& v, bool encoder) {
+  json j = {{"feature_mse", v.feature_mse}, {"mpjpe_mm", v.mpjpe_mm}, {"windows", v.windows}};
+  if (encoder) {
+    j["ce"] = v.ce;
+    j["code_accuracy"] = v.code_accuracy;
+  }
+  return j;
+}
+
+// The shared loop. Returns with res.step / finished / loss / val / history filled; the caller writes the model.
+void run_loop(const CaptureTrainSettings& tc, TrainHooks& hooks, int64_t n_train, const CaptureTrainOptions& opt,
+              spdlog::logger& log, bool resuming, CaptureTrainResult& res, int64_t& epoch_steps_out) {
+  const int64_t batch = std::min<int64_t>(tc.batch, n_train);
+  if (batch < tc.batch) log.warn("batch {} exceeds the {} training windows; using {}", tc.batch, n_train, batch);
+  WindowSampler sampler(n_train, batch, tc.seed);
+  SetupSampler setups(parse_setups(tc.setups), tc.seed);
+  const int64_t epoch_steps = std::max<int64_t>(1, n_train / batch);
+  epoch_steps_out = epoch_steps;
+  const int total = tc.steps > 0 ? tc.steps : static_cast<int>(tc.epochs * epoch_steps);
+  res.total_steps = total;
+  const int64_t val_every = tc.val_every > 0 ? tc.val_every : epoch_steps;
+
+  std::vector<at::Tensor> params = hooks.module->parameters();
+  torch::optim::Adam adam(params, torch::optim::AdamOptions(tc.lr));
+  Checkpoint ckpt{fs::path(opt.out_dir) / "checkpoint"};
+  int step = 0;
+  if (resuming) {
+    step = ckpt.load(*hooks.module, adam, sampler, setups, hooks);
+    log.info("resumed from {} at step {}", ckpt.dir.string(), step);
+  }
+  log.info("{} steps ({} per epoch of {} windows, batch {}), lr {}, {} setups drawn uniformly, threads {}", total,
+           epoch_steps, n_train, batch, tc.lr, setups.size(), tc.threads);
+
+  const auto t_start = Clock::now();
+  double val_seconds = 0;
+  auto t_last = t_start;
+  double val_since_last = 0;
+  int step_last = step;
+  std::vector<std::pair<const char*, double>> acc_terms;
+  double acc_loss = 0;
+  int acc_n = 0;
+
+  auto validate = [&]() {
+    const auto t0 = Clock::now();
+    res.val = hooks.validate();
+    const double dt = std::chrono::duration<double>(Clock::now() - t0).count();
+    val_seconds += dt;
+    val_since_last += dt;
+    if (res.val.windows == 0) return;
+    json h = val_json(res.val, hooks.kind == "encoder");
+    h["step"] = step;
+    h["epoch"] = static_cast<double>(step) / epoch_steps;
+    res.history.push_back(h);
+    if (hooks.kind == "encoder") {
+      log.info("val step {} epoch {:.1f}: ce {:.4f} acc {:.2f}% feature mse {:.4f} mpjpe {:.2f} mm ({} windows, {:.1f} s)",
+               step, static_cast<double>(step) / epoch_steps, res.val.ce, 100.0 * res.val.code_accuracy,
+               res.val.feature_mse, res.val.mpjpe_mm, res.val.windows, dt);
+    } else {
+      log.info("val step {} epoch {:.1f}: feature mse {:.4f} mpjpe {:.2f} mm ({} windows, {:.1f} s)", step,
+               static_cast<double>(step) / epoch_steps, res.val.feature_mse, res.val.mpjpe_mm, res.val.windows, dt);
+    }
+  };
+
+  while (step < total) {
+    if (opt.stop_at_step > 0 && step >= opt.stop_at_step) break;
+    const auto idx_v = sampler.next();
+    const auto idx = torch::tensor(idx_v, torch::kLong);
+    const auto active = mask_tensor(setups.draw(idx_v.size()));
+    hooks.module->train();
+    StepResult r = hooks.step(idx, active);
+    adam.zero_grad();
+    r.loss.backward();
+    if (tc.grad_clip > 0) torch::nn::utils::clip_grad_norm_(params, tc.grad_clip);
+    adam.step();
+    ++step;
+
+    const double l = r.loss.item<double>();
+    if (!std::isfinite(l)) throw std::runtime_error("training diverged: loss " + std::to_string(l) + " at step " +
+                                                    std::to_string(step));
+    res.loss.push_back(l);
+    acc_loss += l;
+    if (acc_terms.empty()) acc_terms = r.terms;
+    else
+      for (size_t i = 0; i < r.terms.size() && i < acc_terms.size(); ++i) acc_terms[i].second += r.terms[i].second;
+    ++acc_n;
+    if (step % tc.log_every == 0 || step == total) {
+      const auto now = Clock::now();
+      const double dt = std::chrono::duration<double>(now - t_last).count() - val_since_last;
+      const double rate = dt > 0 ? (step - step_last) / dt : 0;
+      std::string terms;
+      for (const auto& [k, v] : acc_terms) terms += fmt::format(" {} {:.4f}", k, v / acc_n);
+      log.info("step {}/{} epoch {:.2f} loss {:.4f}{} {:.2f} steps/s eta {}", step, total,
+               static_cast<double>(step) / epoch_steps, acc_loss / acc_n, terms, rate,
+               format_duration(rate > 0 ? (total - step) / rate : -1));
+      t_last = now;
+      val_since_last = 0;
+      step_last = step;
+      acc_loss = 0;
+      acc_terms.clear();
+      acc_n = 0;
+    }
+    if (step % val_every == 0 && step < total) validate();
+    if (tc.checkpoint_every > 0 && step % tc.checkpoint_every == 0 && step < total) {
+      ckpt.save(*hooks.module, adam, step, sampler, setups, hooks);
+    }
+  }
+  res.step = step;
+  res.seconds = std::chrono::duration<double>(Clock::now() - t_start).count();
+  const double train_seconds = res.seconds - val_seconds;
+  res.steps_per_s = train_seconds > 0 ? res.loss.size() / train_seconds : 0;
+  res.finished = step >= total;
+  if (!res.finished) {
+    ckpt.save(*hooks.module, adam, step, sampler, setups, hooks);
+    log.info("stopped at step {} (checkpoint {}); resume to continue", step, ckpt.dir.string());
+    return;
+  }
+  validate();
+}
+
+void check_dataset(const dataset::Dataset& data, const char* who) {
+  if (data.train.windows == 0) throw std::invalid_argument(std::string(who) + ": the dataset has no training windows");
+  if (data.train.frames < kFramesPerToken) throw std::invalid_argument(std::string(who) + ": windows are too short");
+}
+
+json provenance(const dataset::Dataset& data, const CaptureTrainSettings& tc, const CaptureTrainResult& res,
+                int64_t epoch_steps, int64_t frames, bool noisy_used) {
+  json t = {{"dataset_manifest_sha256", data.manifest_sha256},
+            {"dataset_dir", data.dir},
+            {"fps", data.fps},
+            {"steps", res.step},
+            {"epochs", static_cast<double>(res.step) / epoch_steps},
+            {"train_windows", data.train.windows},
+            {"val_windows", data.val.windows},
+            {"frames", frames},
+            {"train_inputs", noisy_used ? "imu_noisy" : "imu"},
+            {"val_inputs", "imu"},
+            {"setups", tc.setups},
+            {"seconds_last_run", res.seconds},
+            {"steps_per_s_last_run", res.steps_per_s},
+            {"threads", tc.threads},
+            {"seed", tc.seed},
+            {"validation", res.history}};
+  if (!res.loss.empty()) t["train_loss_last_step"] = res.loss.back();
+  return t;
+}
+
+json architecture_of(json cfg) {
+  cfg.erase("train");
+  cfg.erase("name");
+  return cfg;
+}
+
+}  // namespace
+
+CaptureTrainResult train_encoder(const EncoderConfig& cfg, const model::LoadedVqvae& vq, const dataset::Dataset& data,
+                                 const CaptureTrainOptions& opt) {
+  check_dataset(data, "train_encoder");
+  if (opt.out_dir.empty()) throw std::invalid_argument("train_encoder: out_dir is empty");
+  if (!vq.model) throw std::invalid_argument("train_encoder: no VQ-VAE");
+  auto& vqvae = *vq.model;
+  if (vqvae.num_parts() != core::kNumSlots) {
+    throw std::invalid_argument("train_encoder: the encoder needs the six-part VQ-VAE (one codebook per slot)");
+  }
+  if (vqvae.frames_per_code() != kFramesPerToken) {
+    throw std::invalid_argument("train_encoder: the VQ-VAE must have 4 frames per code (down_t 2), as the tokens");
+  }
+  const auto& tc = cfg.train;
+  fs::create_directories(opt.out_dir);
+  Checkpoint ckpt{fs::path(opt.out_dir) / "checkpoint"};
+  const bool resuming = opt.resume && ckpt.exists();
+  auto log = make_logger(opt.out_dir, resuming, opt.console);
+  if (opt.resume && !resuming) log->warn("resume requested but {} has no checkpoint; starting fresh", ckpt.dir.string());
+
+  torch::set_num_threads(tc.threads);
+  torch::manual_seed(tc.seed);
+  vqvae.eval();
+  for (auto& p : vqvae.parameters()) p.set_requires_grad(false);  // frozen decoder (seed §6.2.2)
+
+  const auto mean = vq.mean.to(torch::kFloat).reshape({263});
+  const auto stdv = vq.std.to(torch::kFloat).reshape({263});
+  {
+    const auto dm = torch::from_blob(const_cast<float*>(data.mean.data()), {263}, torch::kFloat);
+    const auto ds = torch::from_blob(const_cast<float*>(data.std.data()), {263}, torch::kFloat);
+    const double dmax = std::max((dm - mean).abs().max().item<double>(), ((ds - stdv).abs() / stdv).max().item<double>());
+    if (dmax > 1e-3) {
+      log->warn("the dataset's feature statistics differ from the VQ-VAE's (max {:.3g}); using the VQ-VAE's", dmax);
+    }
+  }
+  const bool noisy = tc.noisy_input && !data.train.imu_noisy.empty();
+  const SplitTensors tr = split_tensors(data.train, noisy, mean, stdv, "train");
+  const SplitTensors va = split_tensors(data.val, false, mean, stdv, "val");
+  const int64_t k = vqvae.codebook_size();
+
+  // GT codes once (the VQ-VAE never changes).
+  auto encode_all = [&](const at::Tensor& feats) {
+    torch::NoGradGuard ng;
+    std::vector<at::Tensor> out;
+    for (int64_t s = 0; s < feats.size(0); s += 64) out.push_back(vqvae.encode(feats.narrow(0, s, std::min<int64_t>(64, feats.size(0) - s))));
+    return torch::cat(out).contiguous();
+  };
+  const auto t_codes = Clock::now();
+  const at::Tensor codes_tr = encode_all(tr.features);
+  const at::Tensor codes_va = va.windows() > 0 ? encode_all(va.features) : at::Tensor();
+  log->info("GT codes of {} train + {} val windows in {:.1f} s", tr.windows(), va.windows(),
+            std::chrono::duration<double>(Clock::now() - t_codes).count());
+
+  auto enc = MultiModalEncoder(cfg, k);
+  const bool paper_loss = cfg.loss == EncoderLoss::kPaper;
+  log->info("encoder '{}': {} parameters (d {} x {} layers, width2 {} x {} layers, K {}, slot embedding {}); loss {} "
+            "lambda {}; VQ-VAE {} ({}); inputs {}",
+            cfg.name, enc->parameter_count(), cfg.d_model, cfg.layers1, cfg.width2, cfg.layers2, k,
+            cfg.slot_embedding ? "on" : "off", to_string(cfg.loss), cfg.lambda, vq.dir, vqvae.kind(),
+            noisy ? "imu_noisy" : "imu");
+
+  TrainHooks hooks;
+  hooks.kind = "encoder";
+  hooks.module = enc.ptr().get();
+  json cj;
+  encoder_config_to_json(cfg, cj);
+  hooks.architecture = architecture_of(cj);
+  hooks.architecture["codebook_size"] = k;
+  hooks.step = [&](const at::Tensor& idx, const at::Tensor& active) {
+    const auto tokens = build_imu_tokens(tr.imu.index_select(0, idx), active);
+    const auto logits = enc->forward(tokens);  // [B, 6, S, K]
+    const auto codes = codes_tr.index_select(0, idx);
+    const auto ce = torch::nn::functional::cross_entropy(logits.reshape({-1, k}), codes.reshape({-1}));
+    StepResult r;
+    r.loss = ce;
+    r.terms.emplace_back("ce", ce.item<double>());
+    if (cfg.lambda > 0) {
+      const auto latents = codes_to_latents(gumbel_softmax_hard(logits, cfg.gumbel_tau), vqvae);
+      const auto decoded = vqvae.decode_latents(latents);  // [B, T, 263] normalised
+      at::Tensor recon;
+      if (paper_loss) {
+        const auto joints = model::recover_from_ric(model::denormalise_features(decoded, mean, stdv));
+        recon = 1000.0 * (joints - tr.joints.index_select(0, idx)).norm(2, -1).mean();
+      } else {
+        recon = torch::mse_loss(decoded, tr.features.index_select(0, idx));
+      }
+      r.loss = ce + cfg.lambda * recon;
+      r.terms.emplace_back(paper_loss ? "joint_mm" : "recon", recon.item<double>());
+    }
+    torch::NoGradGuard ng;
+    r.terms.emplace_back("acc", (logits.argmax(-1) == codes).to(torch::kFloat).mean().item<double>());
+    return r;
+  };
+  SetupSampler schedule(parse_setups(tc.setups), 0);
+  hooks.validate = [&]() {
+    CaptureValMetrics m;
+    if (va.windows() == 0) return m;
+    torch::NoGradGuard ng;
+    enc->eval();
+    const int64_t n = tc.val_max_windows > 0 ? std::min<int64_t>(tc.val_max_windows, va.windows()) : va.windows();
+    double ce = 0, acc = 0, mse = 0, mpjpe = 0;
+    int64_t frames = 0;
+    for (int64_t s = 0; s < n; s += 64) {
+      const int64_t b = std::min<int64_t>(64, n - s);
+      std::vector<core::ImuMask> masks(static_cast<size_t>(b));
+      for (int64_t i = 0; i < b; ++i) masks[i] = schedule.scheduled(s + i);
+      const auto logits = enc->forward(build_imu_tokens(va.imu.narrow(0, s, b), masks));
+      const auto codes = codes_va.narrow(0, s, b);
+      ce += torch::nn::functional::cross_entropy(logits.reshape({-1, k}), codes.reshape({-1})).item<double>() * b;
+      acc += (logits.argmax(-1) == codes).to(torch::kFloat).mean().item<double>() * b;
+      const auto decoded = vqvae.decode_indices(argmax_codes(logits));
+      mse += torch::mse_loss(decoded, va.features.narrow(0, s, b)).item<double>() * b;
+      const auto joints = model::recover_from_ric(model::denormalise_features(decoded, mean, stdv));
+      const auto e = model::mpjpe_per_frame_m(joints, va.joints.narrow(0, s, b));
+      mpjpe += e.sum().item<double>();
+      frames += e.numel();
+    }
+    m.windows = n;
+    m.ce = ce / n;
+    m.code_accuracy = acc / n;
+    m.feature_mse = mse / n;
+    m.mpjpe_mm = 1000.0 * mpjpe / std::max<int64_t>(frames, 1);
+    return m;
+  };
+
+  CaptureTrainResult res;
+  int64_t epoch_steps = 1;
+  run_loop(tc, hooks, tr.windows(), opt, *log, resuming, res, epoch_steps);
+  enc->eval();
+  if (!res.finished) {
+    auto m = std::make_shared<CaptureModel>();
+    m->kind = CaptureKind::kEncoder;
+    m->encoder_config = cfg;
+    m->encoder = enc;
+    m->vqvae = vq.model;
+    m->vqvae_dir = vq.dir;
+    m->mean = mean;
+    m->std = stdv;
+    res.model = m;
+    return res;
+  }
+  json training = provenance(data, tc, res, epoch_steps, tr.imu.size(1), noisy);
+  training["final"] = val_json(res.val, true);
+  training["loss"] = to_string(cfg.loss);
+  training["lambda"] = cfg.lambda;
+  save_encoder_model(opt.out_dir, *enc, vq, training);
+  if (!opt.keep_checkpoint) fs::remove_all(ckpt.dir);
+  log->info("finished {} steps in {} ({:.2f} steps/s); model written to {}", res.step, format_duration(res.seconds),
+            res.steps_per_s, opt.out_dir);
+  res.model = load_capture_model(opt.out_dir);
+  return res;
+}
+
+CaptureTrainResult train_baseline(const BaselineConfig& cfg, const dataset::Dataset& data,
+                                  const CaptureTrainOptions& opt) {
+  check_dataset(data, "train_baseline");
+  if (opt.out_dir.empty()) throw std::invalid_argument("train_baseline: out_dir is empty");
+  const auto& tc = cfg.train;
+  fs::create_directories(opt.out_dir);
+  Checkpoint ckpt{fs::path(opt.out_dir) / "checkpoint"};
+  const bool resuming = opt.resume && ckpt.exists();
+  auto log = make_logger(opt.out_dir, resuming, opt.console);
+  if (opt.resume && !resuming) log->warn("resume requested but {} has no checkpoint; starting fresh", ckpt.dir.string());
+
+  torch::set_num_threads(tc.threads);
+  torch::manual_seed(tc.seed);
+  const auto mean = torch::from_blob(const_cast<float*>(data.mean.data()), {263}, torch::kFloat).clone();
+  const auto stdv = torch::from_blob(const_cast<float*>(data.std.data()), {263}, torch::kFloat).clone();
+  if (!(stdv > 0).all().item<bool>()) throw std::invalid_argument("train_baseline: the dataset's std must be > 0");
+  const bool noisy = tc.noisy_input && !data.train.imu_noisy.empty();
+  const SplitTensors tr = split_tensors(data.train, noisy, mean, stdv, "train");
+  const SplitTensors va = split_tensors(data.val, false, mean, stdv, "val");
+
+  auto net = ImuPoserBaseline(cfg);
+  const double jw = cfg.joint_loss_weight;
+  log->info("baseline '{}': {} parameters (Linear 60->{}, {}-layer {}LSTM {}); joint loss weight {}; inputs {}",
+            cfg.name, net->parameter_count(), cfg.hidden, cfg.layers, cfg.bidirectional ? "bi" : "", cfg.hidden, jw,
+            noisy ? "imu_noisy" : "imu");
+
+  TrainHooks hooks;
+  hooks.kind = "baseline";
+  hooks.module = net.ptr().get();
+  json cj;
+  baseline_config_to_json(cfg, cj);
+  hooks.architecture = architecture_of(cj);
+  hooks.architecture.erase("joint_loss_weight");
+  hooks.step = [&](const at::Tensor& idx, const at::Tensor& active) {
+    const auto pred = net->forward(build_baseline_inputs(tr.imu.index_select(0, idx), active));
+    const auto mse = torch::mse_loss(pred, tr.features.index_select(0, idx));
+    StepResult r;
+    r.loss = mse;
+    r.terms.emplace_back("mse", mse.item<double>());
+    if (jw > 0) {
+      const auto jp = model::root_relative(model::recover_from_ric(model::denormalise_features(pred, mean, stdv)));
+      const auto jg = model::root_relative(tr.joints.index_select(0, idx));
+      const auto joint = torch::mse_loss(jp, jg);
+      r.loss = mse + jw * joint;
+      r.terms.emplace_back("joint", joint.item<double>());
+    }
+    return r;
+  };
+  SetupSampler schedule(parse_setups(tc.setups), 0);
+  hooks.validate = [&]() {
+    CaptureValMetrics m;
+    if (va.windows() == 0) return m;
+    torch::NoGradGuard ng;
+    net->eval();
+    const int64_t n = tc.val_max_windows > 0 ? std::min<int64_t>(tc.val_max_windows, va.windows()) : va.windows();
+    double mse = 0, mpjpe = 0;
+    int64_t frames = 0;
+    for (int64_t s = 0; s < n; s += 64) {
+      const int64_t b = std::min<int64_t>(64, n - s);
+      std::vector<core::ImuMask> masks(static_cast<size_t>(b));
+      for (int64_t i = 0; i < b; ++i) masks[i] = schedule.scheduled(s + i);
+      const auto pred = net->forward(build_baseline_inputs(va.imu.narrow(0, s, b), mask_tensor(masks)));
+      mse += torch::mse_loss(pred, va.features.narrow(0, s, b)).item<double>() * b;
+      const auto joints = model::recover_from_ric(model::denormalise_features(pred, mean, stdv));
+      const auto e = model::mpjpe_per_frame_m(joints, va.joints.narrow(0, s, b));
+      mpjpe += e.sum().item<double>();
+      frames += e.numel();
+    }
+    m.windows = n;
+    m.feature_mse = mse / n;
+    m.mpjpe_mm = 1000.0 * mpjpe / std::max<int64_t>(frames, 1);
+    return m;
+  };
+
+  CaptureTrainResult res;
+  int64_t epoch_steps = 1;
+  run_loop(tc, hooks, tr.windows(), opt, *log, resuming, res, epoch_steps);
+  net->eval();
+  if (!res.finished) {
+    auto m = std::make_shared<CaptureModel>();
+    m->kind = CaptureKind::kBaseline;
+    m->baseline_config = cfg;
+    m->baseline = net;
+    m->mean = mean;
+    m->std = stdv;
+    res.model = m;
+    return res;
+  }
+  json training = provenance(data, tc, res, epoch_steps, tr.imu.size(1), noisy);
+  training["final"] = val_json(res.val, false);
+  save_baseline_model(opt.out_dir, *net, mean, stdv, training);
+  if (!opt.keep_checkpoint) fs::remove_all(ckpt.dir);
+  log->info("finished {} steps in {} ({:.2f} steps/s); model written to {}", res.step, format_duration(res.seconds),
+            res.steps_per_s, opt.out_dir);
+  res.model = load_capture_model(opt.out_dir);
+  return res;
+}
+
+}  // namespace ego4o::capture

@@ -1,0 +1,8 @@
+# ego4o_capture: IMU setups, tokens, the multi-modal encoder, the IMUPoser baseline, training and capture evaluation.
+# All unit tests on tiny in-memory models and synthetic datasets (no data, seconds each).
+ego4o_add_test(test_encoder_setups LABEL unit LIBS ego4o_capture)
+ego4o_add_test(test_encoder_inputs LABEL unit LIBS ego4o_capture)
+ego4o_add_test(test_encoder_model LABEL unit LIBS ego4o_capture)
+ego4o_add_test(test_encoder_train LABEL unit LIBS ego4o_capture)
+ego4o_add_test(test_encoder_eval LABEL unit LIBS ego4o_capture)
+ego4o_add_test(test_baseline LABEL unit LIBS ego4o_capture)

@@ -1,0 +1,229 @@
+// The ego4o executable end to end: serve + tap + the Python example, SIGTERM/SIGINT/control shutdown, record + replay,
+// startup errors.
+#include <catch2/catch.hpp>
+
+#include <nlohmann/json.hpp>
+
+#include <iostream>
+#include <sstream>
+
+#include "drivers/replay/recording.h"
+#include "tests/test_daemon_support.h"
+
+using namespace ego4o;
+using test::Child;
+
+namespace {
+
+const std::string kExe = EGO4O_EXE;
+
+std::vector<std::string> lines_of(const std::string& text) {
+  std::vector<std::string> out;
+  std::istringstream in(text);
+  for (std::string l; std::getline(in, l);) {
+    if (!l.empty()) out.push_back(l);
+  }
+  return out;
+}
+
+std::vector<nlohmann::json> json_lines(const std::filesystem::path& p) {
+  std::vector<nlohmann::json> out;
+  for (const auto& l : lines_of(test::read_text(p))) out.push_back(nlohmann::json::parse(l));
+  return out;
+}
+
+size_t count_prefix(const std::string& text, const std::string& prefix) {
+  size_t n = 0;
+  for (const auto& l : lines_of(text)) n += l.rfind(prefix, 0) == 0;
+  return n;
+}
+
+}  // namespace
+
+TEST_CASE("serve publishes to tap and to the Python example, and stops cleanly on SIGTERM",
+          "[daemon][integration][cli]") {
+  const auto dir = test::temp_dir("daemon_cli_serve");
+  Child serve({kExe, "serve", "--config", "configs/test-serve.yaml"}, (dir / "serve.out").string(),
+              (dir / "serve.err").string());
+
+  Child tap({kExe, "tap", "--endpoint", "tcp://127.0.0.1:5731", "--count", "45", "--json", "--timeout-s", "10"},
+            (dir / "tap.jsonl").string(), (dir / "tap.err").string());
+  const auto tap_rc = tap.wait(20.0);
+  REQUIRE(tap_rc);
+  CHECK(*tap_rc == 0);
+  const auto poses = json_lines(dir / "tap.jsonl");
+  REQUIRE(poses.size() == 45);
+  for (size_t i = 0; i < poses.size(); ++i) {
+    CHECK(poses[i]["topic"] == "pose");
+    CHECK(poses[i]["joint_positions_m"].size() == 66);
+    if (i > 0) CHECK(poses[i]["seq"].get<uint64_t>() == poses[i - 1]["seq"].get<uint64_t>() + 1);
+  }
+
+  Child status(
+      {kExe, "tap", "--endpoint", "tcp://127.0.0.1:5731", "--topic", "status", "--count", "2", "--timeout-s", "10"},
+      (dir / "status.out").string(), (dir / "status.err").string());
+  REQUIRE(status.wait(15.0) == std::optional<int>(0));
+  const std::string st = test::read_text(dir / "status.out");
+  CHECK(count_prefix(st, "status seq=") == 2);
+  CHECK_THAT(st, Catch::Contains("rate=") && Catch::Contains("latency p50="));
+
+  // The Python example (pyzmq + protobuf from Debian, ego4o_pb2 generated at build time).
+  Child py({"/usr/bin/python3", "examples/python/subscribe.py", "--endpoint", "tcp://127.0.0.1:5731", "--count", "60",
+            "--proto-dir", EGO4O_PY_PROTO_DIR, "--timeout-s", "10"},
+           (dir / "py.out").string(), (dir / "py.err").string());
+  const auto py_rc = py.wait(30.0);
+  REQUIRE(py_rc);
+  INFO("python stderr: " << test::read_text(dir / "py.err"));
+  CHECK(*py_rc == 0);
+  const std::string py_out = test::read_text(dir / "py.out");
+  CHECK(count_prefix(py_out, "pose seq=") == 60);
+  CHECK_THAT(py_out, Catch::Contains("received 60 poses, 0 lost"));
+
+  serve.signal(SIGTERM);
+  const auto rc = serve.wait(10.0);
+  REQUIRE(rc);
+  INFO("serve stderr: " << test::read_text(dir / "serve.err"));
+  CHECK(*rc == 0);
+}
+
+TEST_CASE("serve stops with exit code 0 on SIGINT and on the control shutdown", "[daemon][integration][cli]") {
+  const auto dir = test::temp_dir("daemon_cli_stop");
+  {
+    Child serve({kExe, "serve", "--config", "configs/test-serve.yaml", "--pub", "tcp://127.0.0.1:5733", "--control",
+                 "tcp://127.0.0.1:5734"},
+                (dir / "a.out").string(), (dir / "a.err").string());
+    zmq::context_t ctx(1);
+    test::ControlClient ctl(ctx, "tcp://127.0.0.1:5734");
+    std::optional<v1::Reply> rep;
+    for (int i = 0; i < 20 && !rep; ++i) rep = ctl.request(test::status_request(), 500);  // until it is up
+    REQUIRE(rep);
+    v1::Request down;
+    down.set_id(5);
+    down.mutable_shutdown();
+    rep = ctl.request(down);
+    REQUIRE(rep);
+    CHECK(rep->ok());
+    CHECK(rep->id() == 5);
+    const auto rc = serve.wait(10.0);
+    REQUIRE(rc);
+    CHECK(*rc == 0);
+  }
+  {
+    Child serve({kExe, "serve", "--config", "configs/test-serve.yaml", "--pub", "tcp://127.0.0.1:5735", "--control",
+                 "tcp://127.0.0.1:5736"},
+                (dir / "b.out").string(), (dir / "b.err").string());
+    Child tap({kExe, "tap", "--endpoint", "tcp://127.0.0.1:5735", "--count", "5", "--timeout-s", "10"},
+              (dir / "tap.out").string(), (dir / "tap.err").string());
+    REQUIRE(tap.wait(15.0) == std::optional<int>(0));  // it is publishing
+    serve.signal(SIGINT);
+    const auto rc = serve.wait(10.0);
+    REQUIRE(rc);
+    CHECK(*rc == 0);
+  }
+}
+
+TEST_CASE("startup errors exit 1 and name the key or the endpoint", "[daemon][integration][cli]") {
+  const auto dir = test::temp_dir("daemon_cli_errors");
+  {
+    std::ofstream(dir / "bad.yaml") << "model:\n  kind: kinematic\npublish:\n  num_joints: 23\n";
+    Child serve({kExe, "serve", "--config", (dir / "bad.yaml").string()}, (dir / "bad.out").string(),
+                (dir / "bad.err").string());
+    REQUIRE(serve.wait(20.0) == std::optional<int>(1));
+    const std::string err = test::read_text(dir / "bad.err") + test::read_text(dir / "bad.out");
+    CHECK_THAT(err, Catch::Contains("bad.yaml:4") && Catch::Contains("publish.num_joints"));
+  }
+  {
+    std::ofstream(dir / "nomodel.yaml") << "model:\n  kind: capture\n  dir: /nonexistent/model\n";
+    Child serve({kExe, "serve", "--config", (dir / "nomodel.yaml").string(), "--pub", "tcp://127.0.0.1:5737",
+                 "--control", "tcp://127.0.0.1:5738"},
+                (dir / "m.out").string(), (dir / "m.err").string());
+    REQUIRE(serve.wait(20.0) == std::optional<int>(1));
+    const std::string err = test::read_text(dir / "m.err") + test::read_text(dir / "m.out");
+    // Without the libtorch estimator plugged in: "model.kind 'capture' is not available"; with it: the missing dir.
+    CHECK_THAT(err, Catch::Contains("capture") || Catch::Contains("/nonexistent/model"));
+  }
+  {  // The same endpoint twice: the second daemon names it and exits 1.
+    Child first({kExe, "serve", "--config", "configs/test-serve.yaml", "--pub", "tcp://127.0.0.1:5739", "--control",
+                 "tcp://127.0.0.1:5740"},
+                (dir / "f.out").string(), (dir / "f.err").string());
+    Child tap({kExe, "tap", "--endpoint", "tcp://127.0.0.1:5739", "--count", "1", "--timeout-s", "10"},
+              (dir / "t.out").string(), (dir / "t.err").string());
+    REQUIRE(tap.wait(15.0) == std::optional<int>(0));
+    Child second({kExe, "serve", "--config", "configs/test-serve.yaml", "--pub", "tcp://127.0.0.1:5739", "--control",
+                  "tcp://127.0.0.1:5749"},
+                 (dir / "s.out").string(), (dir / "s.err").string());
+    REQUIRE(second.wait(20.0) == std::optional<int>(1));
+    CHECK_THAT(test::read_text(dir / "s.err") + test::read_text(dir / "s.out"),
+               Catch::Contains("tcp://127.0.0.1:5739"));
+    first.signal(SIGTERM);
+    CHECK(first.wait(10.0) == std::optional<int>(0));
+  }
+}
+
+TEST_CASE("record then replay through the executable publish the same poses", "[daemon][integration][cli]") {
+  const auto dir = test::temp_dir("daemon_cli_record");
+  const std::string rec = (dir / "run.e4rec").string();
+  // configs/test-record.yaml: 6 s of sim as fast as possible, waiting for one subscriber.
+  Child tap1({kExe, "tap", "--endpoint", "tcp://127.0.0.1:5741", "--topic", "pose", "--json", "--timeout-s", "3"},
+             (dir / "live.jsonl").string(), (dir / "tap1.err").string());
+  Child record({kExe, "record", "--config", "configs/test-record.yaml", "--out", rec}, (dir / "rec.out").string(),
+               (dir / "rec.err").string());
+  const auto rrc = record.wait(60.0);
+  REQUIRE(rrc);
+  INFO("record stderr: " << test::read_text(dir / "rec.err"));
+  CHECK(*rrc == 0);
+  REQUIRE(tap1.wait(20.0) == std::optional<int>(0));
+
+  // The replay takes the recorded config (ports, wait_for_subscribers, stream settings).
+  Child tap2({kExe, "tap", "--endpoint", "tcp://127.0.0.1:5741", "--topic", "pose", "--json", "--timeout-s", "3"},
+             (dir / "replay.jsonl").string(), (dir / "tap2.err").string());
+  Child replay({kExe, "replay", rec, "--speed", "0"}, (dir / "rep.out").string(), (dir / "rep.err").string());
+  const auto prc = replay.wait(60.0);
+  REQUIRE(prc);
+  INFO("replay stderr: " << test::read_text(dir / "rep.err"));
+  CHECK(*prc == 0);
+  REQUIRE(tap2.wait(20.0) == std::optional<int>(0));
+
+  const auto live = json_lines(dir / "live.jsonl");
+  const auto again = json_lines(dir / "replay.jsonl");
+  std::cout << "cli: record published " << live.size() << " poses, replay " << again.size() << "\n";
+  CHECK(live.size() >= 6 * 30 - 8);
+  REQUIRE(again.size() == live.size());
+  size_t diff = 0;
+  for (size_t i = 0; i < live.size(); ++i) {
+    diff += live[i]["frame_index"] != again[i]["frame_index"] ||
+            live[i]["joint_positions_m"] != again[i]["joint_positions_m"] ||
+            live[i]["local_quat_wxyz"] != again[i]["local_quat_wxyz"] ||
+            live[i]["active_sensors"] != again[i]["active_sensors"];
+  }
+  CHECK(diff == 0);
+}
+
+TEST_CASE("a recording daemon killed with SIGKILL leaves a readable file that replays", "[daemon][integration][cli]") {
+  const auto dir = test::temp_dir("daemon_cli_crash");
+  const std::string rec = (dir / "crash.e4rec").string();
+  Child record({kExe, "record", "--config", "configs/test-serve.yaml", "--out", rec, "--pub", "tcp://127.0.0.1:5743",
+                "--control", "tcp://127.0.0.1:5744"},
+               (dir / "rec.out").string(), (dir / "rec.err").string());
+  Child tap({kExe, "tap", "--endpoint", "tcp://127.0.0.1:5743", "--count", "45", "--timeout-s", "10"},
+            (dir / "tap.out").string(), (dir / "tap.err").string());
+  REQUIRE(tap.wait(15.0) == std::optional<int>(0));  // ~1.5 s of poses: several chunks are on disk
+  record.signal(SIGKILL);
+  REQUIRE(record.wait(5.0) == std::optional<int>(-SIGKILL));
+
+  replay::RecordingReader r(rec);
+  size_t imu = 0;
+  while (auto x = r.next()) imu += std::holds_alternative<stream::ImuSample>(*x);
+  CHECK_FALSE(r.report().clean_end);  // no footer: it crashed
+  CHECK(r.report().chunks >= 2);
+  CHECK(imu >= 60 * 5);  // at least a second of five sensors at 60 Hz
+
+  // ... and replays to its last whole chunk, exiting 0.
+  Child replay(
+      {kExe, "replay", rec, "--speed", "0", "--pub", "tcp://127.0.0.1:5745", "--control", "tcp://127.0.0.1:5746"},
+      (dir / "rep.out").string(), (dir / "rep.err").string());
+  const auto rc = replay.wait(30.0);
+  REQUIRE(rc);
+  INFO("replay stderr: " << test::read_text(dir / "rep.err"));
+  CHECK(*rc == 0);
+}

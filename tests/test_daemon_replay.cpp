@@ -1,0 +1,240 @@
+// Recording and replay: a live run's recording replayed through the same pipeline reproduces its poses bit for bit; a
+// truncated one replays up to its last chunk.
+#include <catch2/catch.hpp>
+
+#include <cstring>
+#include <filesystem>
+#include <iostream>
+
+#include "drivers/replay/recording.h"
+#include "tests/test_daemon_support.h"
+
+using namespace ego4o;
+using test::DaemonThread;
+using test::Subscriber;
+
+namespace {
+
+// Ports: 5711/5712 live, 5713/5714 replay, 5715/5716 truncated replay, 5717/5718 deterministic runs.
+// Both runs share the stream section: frames depend on it.
+const std::string kStream =
+    "stream:\n"
+    "  stale_after_s: 0.3\n"
+    "  calibration:\n"
+    "    window_s: 1.0\n";
+
+std::string live_yaml(int port, const std::string& rec, const std::string& sim_extra, bool deterministic) {
+  return test::daemon_yaml(port, "  send_hwm: 100000\n  wait_for_subscribers: 1\n  wait_timeout_s: 5\n",
+                           kStream + (deterministic ? "  deterministic: true\n" : "") +
+                               "record:\n"
+                               "  path: " +
+                               rec +
+                               "\n"
+                               "imu:\n"
+                               "  - driver: sim\n"
+                               "    options:\n"
+                               "      rate_hz: 60\n" +
+                               sim_extra);
+}
+
+std::string replay_yaml(int port, const std::string& rec) {
+  return test::daemon_yaml(port, "  send_hwm: 100000\n  wait_for_subscribers: 1\n  wait_timeout_s: 5\n",
+                           kStream +
+                               "  deterministic: true\n"
+                               "imu:\n"
+                               "  - driver: replay\n"
+                               "    options:\n"
+                               "      path: " +
+                               rec +
+                               "\n"
+                               "      speed: 0\n");
+}
+
+// Runs a daemon to its end with one subscriber attached; returns its poses and events.
+struct Run {
+  std::vector<v1::Pose> poses;
+  std::vector<v1::Event> events;
+  runtime::RunResult result;
+};
+
+Run run_daemon(zmq::context_t& ctx, const std::string& yaml, int port, bool live_clock, std::optional<double> for_s,
+               const std::function<void(test::ControlClient&)>& during = {}) {
+  DaemonThread d(DaemonThread::options(yaml, live_clock), for_s);
+  Subscriber sub(ctx, fmt::format("tcp://127.0.0.1:{}", port));
+  test::ControlClient ctl(ctx, fmt::format("tcp://127.0.0.1:{}", port + 1));
+  if (during) during(ctl);
+  REQUIRE(d.wait_done(30.0));
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  sub.stop();
+  return {sub.decoded<v1::Pose>("pose"), sub.decoded<v1::Event>("event"), d.result()};
+}
+
+// Bitwise equality of everything but seq and publish time (replays publish on their own schedule).
+bool same_pose(const v1::Pose& a, const v1::Pose& b) {
+  auto bits = [](const auto& rf) {
+    std::string s(rf.size() * sizeof(float), '\0');
+    if (rf.size()) std::memcpy(s.data(), rf.data(), s.size());
+    return s;
+  };
+  return a.frame_index() == b.frame_index() && a.t_ns() == b.t_ns() && a.frame_t_ns() == b.frame_t_ns() &&
+         a.active_sensors() == b.active_sensors() && a.num_joints() == b.num_joints() &&
+         bits(a.local_quat_wxyz()) == bits(b.local_quat_wxyz()) &&
+         bits(a.joint_positions_m()) == bits(b.joint_positions_m()) &&
+         a.root_translation_m().SerializeAsString() == b.root_translation_m().SerializeAsString() &&
+         a.confidence() == b.confidence();
+}
+
+void check_same(const std::vector<v1::Pose>& a, const std::vector<v1::Pose>& b, size_t n) {
+  REQUIRE(a.size() >= n);
+  REQUIRE(b.size() >= n);
+  size_t diff = 0;
+  for (size_t i = 0; i < n; ++i) {
+    if (!same_pose(a[i], b[i])) {
+      if (diff == 0)
+        UNSCOPED_INFO("first difference at pose " << i << " (frame " << a[i].frame_index() << " vs "
+                                                  << b[i].frame_index() << ")");
+      ++diff;
+    }
+  }
+  CHECK(diff == 0);
+}
+
+bool has_event(const std::vector<v1::Event>& ev, v1::EventKind k) {
+  for (const auto& e : ev) {
+    if (e.kind() == k) return true;
+  }
+  return false;
+}
+
+}  // namespace
+
+TEST_CASE("replaying a live run's recording reproduces its poses bit for bit", "[daemon][integration][replay]") {
+  zmq::context_t ctx(1);
+  const auto dir = test::temp_dir("daemon_replay");
+  const std::string rec = (dir / "live.e4rec").string();
+
+  // Live: real time (drop-oldest rings, wall-clock silence fallback), a sensor lost and back, and
+  // two control commands whose effect (the active mask) must reappear at the same frames.
+  const Run live = run_daemon(
+      ctx,
+      live_yaml(5711, rec, "      speed: 1\n      disconnect:\n        - {location: LW, at_s: 2.0, for_s: 0.6}\n",
+                false),
+      5711, true, 4.5, [](test::ControlClient& ctl) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(3000));
+        v1::Request m;
+        m.mutable_set_active_sensors()->set_mask(0b01110);  // without H and RP
+        REQUIRE(ctl.request(m));
+        std::this_thread::sleep_for(std::chrono::milliseconds(500));
+        m.mutable_set_active_sensors()->set_mask(0b11111);
+        REQUIRE(ctl.request(m));
+      });
+  CHECK(live.result.exit_code == 0);
+  REQUIRE(live.poses.size() > 100);
+  CHECK(has_event(live.events, v1::EVENT_KIND_RECORDING_STARTED));
+  CHECK(has_event(live.events, v1::EVENT_KIND_RECORDING_STOPPED));
+  bool saw_command_mask = false;
+  for (const auto& p : live.poses) saw_command_mask = saw_command_mask || p.active_sensors() == 0b01110;
+  CHECK(saw_command_mask);
+
+  {  // The file closed cleanly (footer) and holds the config, the samples and the commands.
+    replay::RecordingReader r(rec);
+    size_t imu = 0, events = 0, configs = 0;
+    while (auto x = r.next()) {
+      if (std::holds_alternative<stream::ImuSample>(*x)) ++imu;
+      if (auto* t = std::get_if<replay::TextRecord>(&*x)) {
+        configs += t->type == replay::RecordType::kConfig;
+        events += t->type == replay::RecordType::kEvent && t->kind == "set_active_sensors";
+      }
+    }
+    CHECK(r.report().clean_end);
+    CHECK(configs == 1);
+    CHECK(events == 2);
+    CHECK(imu > 4 * 60 * 4);
+  }
+
+  // Replay as fast as possible through the same pipeline.
+  const Run replay = run_daemon(ctx, replay_yaml(5713, rec), 5713, false, std::nullopt);
+  CHECK(replay.result.exit_code == 0);
+  CHECK_THAT(replay.result.reason, Catch::Contains("finished"));
+  std::cout << "replay: live " << live.poses.size() << " poses, replay " << replay.poses.size() << " poses\n";
+  CHECK(replay.poses.size() == live.poses.size());
+  check_same(live.poses, replay.poses, std::min(live.poses.size(), replay.poses.size()));
+  for (size_t i = 0; i < replay.poses.size(); ++i) CHECK(replay.poses[i].seq() == i);
+
+  // A recording cut mid-chunk (a crash) replays up to its last whole chunk: a prefix of the same
+  // poses, except the last token steps, which the cut's flush decides without the later samples.
+  const std::string cut = (dir / "cut.e4rec").string();
+  std::filesystem::copy_file(rec, cut);
+  const auto size = std::filesystem::file_size(cut);
+  std::filesystem::resize_file(cut, size * 6 / 10 + 7);
+  const Run trunc = run_daemon(ctx, replay_yaml(5715, cut), 5715, false, std::nullopt);
+  CHECK(trunc.result.exit_code == 0);
+  std::cout << "replay: truncated to 60 % -> " << trunc.poses.size() << " poses\n";
+  REQUIRE(trunc.poses.size() > 40);
+  CHECK(trunc.poses.size() < replay.poses.size());
+  check_same(replay.poses, trunc.poses, trunc.poses.size() - 8);
+  CHECK(has_event(trunc.events, v1::EVENT_KIND_ERROR));  // the replay driver reports the torn tail
+}
+
+TEST_CASE("deterministic runs and their replays agree, and start_recording mid-run writes a replayable file",
+          "[daemon][integration][replay]") {
+  zmq::context_t ctx(1);
+  const auto dir = test::temp_dir("daemon_replay_det");
+  const std::string rec = (dir / "fast.e4rec").string();
+  const Run a = run_daemon(
+      ctx,
+      live_yaml(
+          5717, rec,
+          "      speed: 0\n      duration_s: 8\n      disconnect:\n        - {location: RW, at_s: 5.0, for_s: 1.0}\n",
+          true),
+      5717, false, std::nullopt);
+  CHECK(a.result.exit_code == 0);
+  CHECK(a.poses.size() >= 8 * 30 - 8);
+  CHECK(a.poses.size() <= 8 * 30);
+  const Run b = run_daemon(ctx, replay_yaml(5717, rec), 5717, false, std::nullopt);
+  REQUIRE(b.poses.size() == a.poses.size());
+  check_same(a.poses, b.poses, a.poses.size());
+  bool rw_lost = false;
+  for (const auto& p : a.poses) rw_lost = rw_lost || (p.active_sensors() == 0b11011);
+  CHECK(rw_lost);
+
+  // start_recording / stop_recording over the control socket; the file reads cleanly.
+  const std::string mid = (dir / "mid.e4rec").string();
+  const Run c = run_daemon(ctx,
+                           test::daemon_yaml(5719, "  wait_for_subscribers: 1\n",
+                                             kStream + "imu:\n  - driver: sim\n    options:\n      speed: 1\n"),
+                           5719, true, 2.0, [&](test::ControlClient& ctl) {
+                             v1::Request r;
+                             r.mutable_stop_recording();
+                             auto rep = ctl.request(r);
+                             REQUIRE(rep);
+                             CHECK_FALSE(rep->ok());  // nothing to stop yet
+                             CHECK_THAT(rep->error(), Catch::Contains("no recording"));
+                             r.mutable_start_recording()->set_path(mid);
+                             rep = ctl.request(r);
+                             REQUIRE(rep);
+                             CHECK(rep->ok());
+                             CHECK(rep->status().recording().active());
+                             CHECK(rep->status().recording().path() == mid);
+                             rep = ctl.request(r);  // twice
+                             REQUIRE(rep);
+                             CHECK_FALSE(rep->ok());
+                             std::this_thread::sleep_for(std::chrono::milliseconds(800));
+                             r.mutable_stop_recording();
+                             rep = ctl.request(r);
+                             REQUIRE(rep);
+                             CHECK(rep->ok());
+                             CHECK_FALSE(rep->status().recording().active());
+                             r.mutable_start_recording()->set_path("/proc/ego4o-cannot-write-here.e4rec");
+                             rep = ctl.request(r);
+                             REQUIRE(rep);
+                             CHECK_FALSE(rep->ok());
+                             CHECK_THAT(rep->error(), Catch::Contains("cannot record"));
+                           });
+  CHECK(c.result.exit_code == 0);
+  replay::RecordingReader r(mid);
+  size_t imu = 0;
+  while (auto x = r.next()) imu += std::holds_alternative<stream::ImuSample>(*x);
+  CHECK(r.report().clean_end);
+  CHECK(imu > 5 * 60 / 2);  // ~0.8 s of 5 sensors at 60 Hz
+}

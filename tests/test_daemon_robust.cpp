@@ -1,0 +1,229 @@
+// Hostile peers: malformed control requests, raw garbage on both TCP ports, a flooding DEALER and a stuck subscriber;
+// the daemon answers, counts and goes on.
+#include <catch2/catch.hpp>
+
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+
+#include <iostream>
+#include <random>
+
+#include "tests/test_daemon_support.h"
+
+using namespace ego4o;
+using test::DaemonThread;
+using test::Subscriber;
+
+namespace {
+
+// Connects a plain TCP socket to 127.0.0.1:port, writes `payload` and closes.
+void tcp_send(int port, const std::string& payload) {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  REQUIRE(fd >= 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_port = htons(static_cast<uint16_t>(port));
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  REQUIRE(::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0);
+  (void)::send(fd, payload.data(), payload.size(), MSG_NOSIGNAL);
+  std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  ::close(fd);
+}
+
+std::string noise(size_t bytes, uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::string n(bytes, '\0');
+  for (auto& c : n) c = static_cast<char>(rng());
+  return n;
+}
+
+// A valid ZMTP 3.0 greeting announcing a security mechanism nobody speaks: ZeroMQ must fail the
+// handshake (ZMQ_EVENT_HANDSHAKE_FAILED_PROTOCOL, mechanism mismatch) and drop the peer.
+std::string bad_greeting() {
+  std::string g("\xff\0\0\0\0\0\0\0\x01\x7f\x03\x00", 12);
+  std::string mech = "GARBAGE";
+  mech.resize(20, '\0');
+  g += mech;
+  g += std::string(1, '\0');   // as-server
+  g += std::string(31, '\0');  // filler
+  return g + noise(256, 7);
+}
+
+v1::Reply parse_reply(const zmq::message_t& m) {
+  v1::Reply r;
+  REQUIRE(r.ParseFromArray(m.data(), static_cast<int>(m.size())));
+  return r;
+}
+
+}  // namespace
+
+TEST_CASE("malformed requests and socket garbage are answered or dropped, counted, and never stop the daemon",
+          "[daemon][integration]") {
+  constexpr int kPort = 5721;
+  zmq::context_t ctx(1);
+  DaemonThread d(DaemonThread::options(test::daemon_yaml(kPort, "  max_request_bytes: 1024\n  status_period_s: 0.5\n",
+                                                         "stream:\n  calibration:\n    window_s: 1.0\n"
+                                                         "imu:\n  - driver: sim\n    options:\n      speed: 1\n")));
+  Subscriber sub(ctx, fmt::format("tcp://127.0.0.1:{}", kPort), {"pose"});
+  const std::string ctl_ep = fmt::format("tcp://127.0.0.1:{}", kPort + 1);
+  test::ControlClient ctl(ctx, ctl_ep);
+  REQUIRE(sub.wait_for([](const auto& m) { return m.size() >= 8; }, 5.0));
+
+  // REQ peers: every malformed request gets an error reply, and the socket keeps working.
+  auto rep = ctl.send_frames({std::string("\xff\xfe\xfd\xfc garbage", 12)});
+  REQUIRE(rep);
+  CHECK_FALSE(rep->ok());
+  CHECK_THAT(rep->error(), Catch::Contains("not an ego4o.v1.Request"));
+  rep = ctl.send_frames({test::status_request().SerializeAsString(), "second frame"});
+  REQUIRE(rep);
+  CHECK_FALSE(rep->ok());
+  CHECK_THAT(rep->error(), Catch::Contains("one frame"));
+  v1::Request big;
+  big.set_id(77);
+  big.mutable_set_description()->set_text(std::string(3000, 'z'));
+  rep = ctl.request(big);
+  REQUIRE(rep);
+  CHECK_FALSE(rep->ok());
+  CHECK_THAT(rep->error(), Catch::Contains("max_request_bytes"));
+  rep = ctl.request(v1::Request{});
+  REQUIRE(rep);
+  CHECK_FALSE(rep->ok());
+  v1::Request mask;
+  mask.set_id(78);
+  mask.mutable_set_active_sensors()->set_mask(0xff);
+  rep = ctl.request(mask);
+  REQUIRE(rep);
+  CHECK_FALSE(rep->ok());
+  CHECK(rep->id() == 78);
+  rep = ctl.send_frames({std::string()});  // an empty frame parses as an empty Request
+  REQUIRE(rep);
+  CHECK_FALSE(rep->ok());
+
+  {  // A DEALER without the REQ envelope, then one that floods and never reads.
+    zmq::socket_t dealer(ctx, zmq::socket_type::dealer);
+    dealer.set(zmq::sockopt::linger, 0);
+    dealer.connect(ctl_ep);
+    dealer.send(zmq::str_buffer("\x08\x01\x52"), zmq::send_flags::none);  // id 1, then a truncated field
+    zmq::pollitem_t it[] = {{dealer.handle(), 0, ZMQ_POLLIN, 0}};
+    zmq::poll(it, 1, std::chrono::milliseconds(3000));
+    REQUIRE((it[0].revents & ZMQ_POLLIN));
+    zmq::message_t m;
+    REQUIRE(dealer.recv(m));
+    CHECK_FALSE(parse_reply(m).ok());
+    zmq::socket_t flood(ctx, zmq::socket_type::dealer);
+    flood.set(zmq::sockopt::linger, 0);
+    flood.set(zmq::sockopt::rcvhwm, 1);
+    flood.connect(ctl_ep);
+    const std::string st = test::status_request().SerializeAsString();
+    for (int i = 0; i < 3000; ++i) {
+      flood.send(zmq::str_buffer(""), zmq::send_flags::sndmore);
+      flood.send(zmq::buffer(st), zmq::send_flags::none);
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  }
+
+  // Raw TCP on both ports: noise, and a greeting with an unknown mechanism. ZeroMQ drops those
+  // peers (noise may also pass as a ZMTP 1.0 peer and be dropped on its first bad frame).
+  for (int i = 0; i < 3; ++i) {
+    tcp_send(kPort, noise(4096, 10 + i));
+    tcp_send(kPort + 1, noise(4096, 20 + i));
+  }
+  tcp_send(kPort, bad_greeting());
+  tcp_send(kPort + 1, bad_greeting());
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+
+  // Still answering (not wedged) and still publishing.
+  test::ControlClient fresh(ctx, ctl_ep);
+  rep = fresh.request(test::status_request(99));
+  REQUIRE(rep);
+  CHECK(rep->ok());
+  CHECK(rep->id() == 99);
+  const auto& st = rep->status();
+  CHECK(test::error_count(st, "control_parse_error") >= 2);
+  // >=: noise taken for a ZMTP 1.0 peer may add a few messages of its own.
+  CHECK(test::error_count(st, "control_wrong_parts") >= 1);
+  CHECK(test::error_count(st, "control_oversized") >= 1);
+  CHECK(test::error_count(st, "control_empty_command") >= 2);
+  CHECK(test::error_count(st, "control_bad_argument") >= 1);
+  const uint64_t hs_ctl = test::error_count(st, "control_handshake_failed");
+  const uint64_t hs_pub = test::error_count(st, "publish_handshake_failed");
+  std::cout << "robust: handshake failures counted: control " << hs_ctl << ", publish " << hs_pub << "\n";
+  CHECK(hs_ctl >= 1);
+  CHECK(hs_pub >= 1);
+  CHECK(d.rt().control_counters().requests >= 1000);  // the flood was read, not left to wedge the socket
+  const size_t before = sub.count("pose");
+  REQUIRE(sub.wait_for([&](const auto& m) { return m.size() >= before + 20; }, 3.0));
+
+  // `shutdown` replies first, then the daemon stops in order with exit code 0.
+  v1::Request down;
+  down.set_id(100);
+  down.mutable_shutdown();
+  rep = fresh.request(down);
+  REQUIRE(rep);
+  CHECK(rep->ok());
+  REQUIRE(d.wait_done(5.0));
+  CHECK(d.result().exit_code == 0);
+  CHECK(d.result().reason == "control shutdown");
+  const auto poses = sub.decoded<v1::Pose>("pose");
+  for (size_t i = 1; i < poses.size(); ++i) CHECK(poses[i].seq() == poses[i - 1].seq() + 1);
+}
+
+TEST_CASE("a stuck subscriber never blocks the daemon; nodrop makes its drops counted", "[daemon][integration]") {
+  for (const bool nodrop : {false, true}) {
+    INFO("nodrop " << nodrop);
+    // ipc (unix sockets): small kernel buffers, so the stuck subscriber's queue fills quickly.
+    const std::string ep =
+        fmt::format("ipc:///tmp/ego4o-test-robust-{}-{}.ipc", nodrop ? "nodrop" : "drop", ::getpid());
+    zmq::context_t ctx(1);
+    // 120 s of stream at 40x real time (3 s), poses and IMU frames: ~7200 messages at 2400/s, far
+    // more than the stuck subscriber's HWM and buffers hold, at a rate a reading subscriber keeps up with.
+    const std::string yaml = fmt::format(
+        "log_level: warn\n"
+        "model:\n  kind: kinematic\n"
+        "publish:\n"
+        "  pub_endpoint: {}\n"
+        "  control_endpoint: {}-ctl\n"
+        "  send_hwm: 1000\n"
+        "  publish_imu: true\n"
+        "  nodrop: {}\n"
+        "  wait_for_subscribers: 2\n"
+        "imu:\n  - driver: sim\n    options:\n      speed: 40\n      duration_s: 120\n",
+        ep, ep, nodrop ? "true" : "false");
+    DaemonThread d(DaemonThread::options(yaml, false));
+    zmq::socket_t stuck(ctx, zmq::socket_type::sub);  // reads nothing until the end
+    stuck.set(zmq::sockopt::rcvhwm, 1);
+    stuck.set(zmq::sockopt::rcvbuf, 4096);
+    stuck.set(zmq::sockopt::linger, 0);
+    stuck.set(zmq::sockopt::subscribe, "");
+    stuck.connect(ep);
+    Subscriber fast(ctx, ep, {"pose"});
+    const auto t0 = std::chrono::steady_clock::now();
+    REQUIRE(d.wait_done(60.0));  // would hang if a send blocked
+    const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    fast.stop();
+    uint64_t stuck_got = 0;
+    for (zmq::message_t m; stuck.recv(m, zmq::recv_flags::dontwait);) stuck_got += !m.more();
+    const auto c = d.rt().publisher_counters();
+    const auto poses = fast.decoded<v1::Pose>("pose");
+    uint64_t gaps = 0;
+    for (size_t i = 1; i < poses.size(); ++i) gaps += poses[i].seq() - poses[i - 1].seq() - 1;
+    const uint64_t all = c.sent[0] + c.sent[1] + c.sent[2] + c.sent[3];
+    std::cout << "robust: nodrop=" << nodrop << ": " << all << " messages numbered (" << c.sent[0] << " poses), "
+              << c.refused << " sends refused; stuck subscriber got " << stuck_got << ", fast subscriber "
+              << poses.size() << " poses with " << gaps << " missing; run " << took << " s\n";
+    CHECK(d.result().exit_code == 0);
+    REQUIRE(c.sent[0] > 1000);
+    CHECK(stuck_got < all / 2);  // the stuck one lost most of it
+    if (nodrop) {
+      CHECK(c.refused > 0);  // counted: the stuck subscriber's HWM refused sends for everyone
+      CHECK(poses.size() < c.sent[0]);
+      CHECK(poses.size() + c.refused >= c.sent[0]);  // every pose not received is a counted refusal
+    } else {
+      CHECK(c.refused == 0);  // ZeroMQ dropped for the stuck one only, invisibly to the daemon
+      CHECK(gaps == 0);
+      CHECK(poses.size() == c.sent[0]);
+    }
+  }
+}

@@ -1,0 +1,173 @@
+// Capture evaluation per setup (oracle = 0 mm), joint dumps, and the VQ-VAE reconstruction evaluation.
+// libtorch first: its glog defines CHECK, and Catch's CHECK must be the one that stays defined.
+#include <torch/torch.h>
+#include <catch2/catch.hpp>
+
+#include <filesystem>
+
+#include "pipeline/capture/capture_eval.h"
+#include "pipeline/capture/capture_model.h"
+#include "test_encoder_support.h"
+#include "test_support.h"
+
+using namespace ego4o;
+using namespace ego4o::capture;
+namespace fs = std::filesystem;
+
+namespace {
+
+// Returns the split's GT features (normalised = raw here: mean 0, std 1), optionally shifted in root height.
+FeaturePredictor oracle(const dataset::Split& s, float lift_m = 0.f) {
+  return [&s, lift_m](const at::Tensor&, const at::Tensor& active, const std::vector<int64_t>& ids) {
+    REQUIRE(active.size(0) == static_cast<int64_t>(ids.size()));
+    auto all = test::features_of(s);
+    auto f = all.index_select(0, torch::tensor(ids, torch::kLong));
+    // Root height and every ric y (absolute heights in HumanML3D): the whole body moves up, nothing root-relative changes.
+    f.select(2, 3).add_(lift_m);
+    for (int j = 1; j < 22; ++j) f.select(2, 5 + 3 * (j - 1)).add_(lift_m);
+    return f;
+  };
+}
+
+}  // namespace
+
+TEST_CASE("evaluation of a prediction equal to the ground truth gives 0 mm", "[eval]") {
+  const auto ds = test::synthetic_dataset(2, 6, 16);
+  const auto mean = torch::zeros({263}), stdv = torch::ones({263});
+  CaptureEvalOptions opt;
+  const auto rep = evaluate_capture(oracle(ds.val), mean, stdv, 4, ds.val, 30.0, opt, "oracle");
+  REQUIRE(rep.setups.size() == 25);
+  CHECK(rep.windows == 6);
+  CHECK(rep.frames == 16);
+  for (const auto& s : rep.setups) {
+    CHECK(s.mpjpe_mm < 1e-3);
+    CHECK(s.pa_mpjpe_mm < 1e-3);
+    CHECK(s.global_mpjpe_mm < 1e-3);
+    CHECK(s.feature_mse < 1e-12);
+    CHECK(s.frames == 6 * 16);
+    CHECK(s.jitter_km_s3 == Approx(s.gt_jitter_km_s3));
+    CHECK(s.jitter_km_s3 > 0);
+  }
+  REQUIRE(rep.mean_paper);
+  CHECK(rep.mean_paper->name == "mean-24");
+  CHECK(rep.mean_paper->mpjpe_mm < 1e-3);
+  REQUIRE(rep.all_five);
+  CHECK(rep.all_five->name == "all");
+  CHECK(rep.to_markdown().find("| mean-24 |") != std::string::npos);
+  CHECK(rep.to_json()["setups"].size() == 25);
+
+  // A prediction lifted by 5 cm: the root-relative metrics stay 0, the global error is 50 mm.
+  CaptureEvalOptions two;
+  two.setups = parse_setups("H,LW+RW");
+  const auto lifted = evaluate_capture(oracle(ds.val, 0.05f), mean, stdv, 4, ds.val, 30.0, two, "lifted");
+  REQUIRE(lifted.setups.size() == 2);
+  CHECK_FALSE(lifted.all_five);
+  REQUIRE(lifted.mean_paper);
+  CHECK(lifted.mean_paper->name == "mean-2-of-24");
+  CHECK(lifted.setups[0].mpjpe_mm < 1e-3);
+  CHECK(lifted.setups[0].global_mpjpe_mm == Approx(50.0).epsilon(1e-4));
+}
+
+TEST_CASE("evaluation options: window subsets, noisy inputs, shapes", "[eval]") {
+  const auto ds = test::synthetic_dataset(2, 10, 16, /*noisy=*/false);
+  const auto mean = torch::zeros({263}), stdv = torch::ones({263});
+  CaptureEvalOptions opt;
+  opt.setups = parse_setups("all");
+  opt.max_windows = 3;
+  opt.batch = 2;
+  const auto rep = evaluate_capture(oracle(ds.val), mean, stdv, 4, ds.val, 30.0, opt);
+  CHECK(rep.windows == 3);
+  CHECK(rep.setups[0].frames == 3 * 16);
+  opt.noisy = true;
+  CHECK_THROWS_WITH(evaluate_capture(oracle(ds.val), mean, stdv, 4, ds.val, 30.0, opt), Catch::Contains("imu_noisy"));
+  opt.noisy = false;
+  FeaturePredictor bad = [](const at::Tensor& imu, const at::Tensor&, const std::vector<int64_t>&) {
+    return torch::zeros({imu.size(0), 12, 263});
+  };
+  CHECK_THROWS_WITH(evaluate_capture(bad, mean, stdv, 4, ds.val, 30.0, opt), Catch::Contains("prediction"));
+}
+
+TEST_CASE("joint dumps hold GT and prediction per window, little-endian float32", "[eval]") {
+  const auto ds = test::synthetic_dataset(2, 4, 16);
+  const auto mean = torch::zeros({263}), stdv = torch::ones({263});
+  const auto dir = test::temp_dir("encoder_dump");
+  CaptureEvalOptions opt;
+  opt.setups = parse_setups("LW+RW,all");
+  opt.dump_dir = dir.string();
+  opt.batch = 3;
+  evaluate_capture(oracle(ds.val, 0.1f), mean, stdv, 4, ds.val, 30.0, opt);
+  REQUIRE(fs::exists(dir / "LW+RW.json"));
+  REQUIRE(fs::exists(dir / "all.f32"));
+  const auto d = read_joint_dump((dir / "LW+RW.json").string());
+  CHECK(d.header["name"] == "LW+RW");
+  CHECK(d.header["mask"] == 0x6);
+  CHECK(d.header["fps"] == 30.0);
+  CHECK(d.header["window_ids"] == nlohmann::json({0, 1, 2, 3}));
+  REQUIRE(d.data.sizes() == at::IntArrayRef({4, 2, 16, 22, 3}));
+  const auto gt = torch::from_blob(const_cast<float*>(ds.val.joints.data()), {4, 16, 22, 3}, torch::kFloat);
+  CHECK(torch::equal(d.data.select(1, 0), gt));
+  const auto diff = d.data.select(1, 1) - d.data.select(1, 0);  // the 10 cm lift in y only
+  CHECK(diff.select(-1, 1).sub(0.1f).abs().max().item<float>() < 1e-5f);
+  CHECK(diff.select(-1, 0).abs().max().item<float>() < 1e-5f);
+}
+
+TEST_CASE("a capture model evaluates through the same path, argmax or sampled codes", "[eval]") {
+  const auto ds = test::synthetic_dataset(4, 3, 16);
+  auto vq = test::tiny_vqvae(test::features_of(ds.train));
+  EncoderConfig c;
+  c.d_model = 32;
+  c.layers1 = 1;
+  c.ffn1 = 32;
+  c.width2 = 16;
+  c.layers2 = 1;
+  c.ffn2 = 32;
+  c.max_token_steps = 4;
+  CaptureModel m;
+  m.kind = CaptureKind::kEncoder;
+  m.encoder_config = c;
+  m.encoder = MultiModalEncoder(c, vq.model->codebook_size());
+  m.vqvae = vq.model;
+  m.mean = vq.mean;
+  m.std = vq.std;
+  CaptureEvalOptions opt;
+  opt.setups = parse_setups("H,all");
+  const auto a = evaluate_capture(m, ds.val, 30.0, opt);
+  CHECK(a.setups.size() == 2);
+  CHECK(a.model.find("encoder") == 0);
+  CHECK(std::isfinite(a.setups[0].mpjpe_mm));
+  CHECK(a.setups[0].mpjpe_mm > 0);
+  const auto again = evaluate_capture(m, ds.val, 30.0, opt);
+  CHECK(again.setups[0].mpjpe_mm == a.setups[0].mpjpe_mm);  // argmax: bit for bit
+  opt.decoding = CodeDecoding::kSample;
+  const auto s = evaluate_capture(m, ds.val, 30.0, opt);
+  CHECK(s.model.find("sampled") != std::string::npos);
+  CHECK(std::isfinite(s.setups[1].mpjpe_mm));
+}
+
+TEST_CASE("VQ-VAE reconstruction evaluation: overall and per description", "[eval]") {
+  const auto ds = test::synthetic_dataset(4, 6, 16);
+  auto vq = test::tiny_vqvae(test::features_of(ds.train));
+  ReconEvalOptions opt;
+  opt.batch = 4;
+  opt.dump_dir = test::temp_dir("encoder_recon_dump").string();
+  const auto rep = evaluate_reconstruction(*vq.model, vq.mean, vq.std, ds.val, ds.descriptions, 30.0, opt);
+  CHECK(rep.windows == 6);
+  CHECK(rep.overall.frames == 6 * 16);
+  CHECK(rep.overall.mpjpe_mm > 0);
+  REQUIRE(rep.per_description.size() == 2);
+  CHECK(rep.per_description[0].name == "walking");
+  CHECK(rep.per_description[1].name == "waving");
+  CHECK(rep.per_description[0].windows + rep.per_description[1].windows == 6);
+  REQUIRE(rep.codes_used.size() == 6);
+  for (double u : rep.codes_used) {
+    CHECK(u > 0);
+    CHECK(u <= 1);
+  }
+  CHECK(rep.to_markdown().find("walking") != std::string::npos);
+  CHECK(fs::exists(fs::path(opt.dump_dir) / "recon.json"));
+  // The reconstruction of the VQ-VAE itself is what the recon path decodes: check against reconstruct().
+  const auto x = test::features_of(ds.val);
+  const auto r = model::reconstruct(*vq.model, x);
+  const auto mse = torch::mse_loss(r, x).item<double>();
+  CHECK(rep.overall.feature_mse == Approx(mse).epsilon(1e-3));
+}

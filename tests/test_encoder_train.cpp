@@ -1,0 +1,150 @@
+// train_encoder end to end on a tiny synthetic dataset: model directory, load in one call, resume = uninterrupted run.
+// libtorch first: its glog defines CHECK, and Catch's CHECK must be the one that stays defined.
+#include <torch/torch.h>
+#include <catch2/catch.hpp>
+
+#include <filesystem>
+#include <fstream>
+
+#include "pipeline/capture/capture_model.h"
+#include "pipeline/capture/inputs.h"
+#include "pipeline/capture/train_capture.h"
+#include "test_encoder_support.h"
+#include "test_support.h"
+
+using namespace ego4o;
+using namespace ego4o::capture;
+namespace fs = std::filesystem;
+
+namespace {
+
+EncoderConfig tiny_config() {
+  EncoderConfig c;
+  c.name = "tiny";
+  c.d_model = 32;
+  c.layers1 = 1;
+  c.ffn1 = 64;
+  c.width2 = 16;
+  c.layers2 = 1;
+  c.ffn2 = 32;
+  c.max_token_steps = 8;
+  c.dropout = 0.1;  // exercises the RNG in the resume check
+  c.train.batch = 4;
+  c.train.steps = 6;
+  c.train.lr = 1e-3;
+  c.train.log_every = 2;
+  c.train.val_every = 3;
+  c.train.checkpoint_every = 0;
+  c.train.seed = 99;
+  return c;
+}
+
+std::vector<at::Tensor> weights(MultiModalEncoderImpl& m) {
+  std::vector<at::Tensor> w;
+  for (const auto& p : m.parameters()) w.push_back(p.detach().clone());
+  return w;
+}
+
+}  // namespace
+
+TEST_CASE("train_encoder writes a self-describing model directory that loads in one call", "[train]") {
+  const auto ds = test::synthetic_dataset(8, 4, 16);
+  const auto vq = test::tiny_vqvae(test::features_of(ds.train));
+  const auto dir = test::temp_dir("encoder_train_a");
+  CaptureTrainOptions opt;
+  opt.out_dir = dir.string();
+  opt.console = false;
+  const auto res = train_encoder(tiny_config(), vq, ds, opt);
+  REQUIRE(res.finished);
+  CHECK(res.step == 6);
+  CHECK(res.loss.size() == 6);
+  CHECK(res.val.windows == 4);
+  CHECK(res.val.mpjpe_mm > 0);
+  CHECK(res.history.size() >= 2);
+  for (const char* f : {"model.json", "encoder/config.yaml", "encoder/weights.pt", "vqvae/model.json",
+                        "vqvae/weights.pt", "vqvae/mean.npy", "train.log"}) {
+    CHECK(fs::exists(dir / f));
+  }
+  CHECK_FALSE(fs::exists(dir / "checkpoint"));
+  std::ifstream log((dir / "train.log").string());
+  const std::string log_text((std::istreambuf_iterator<char>(log)), std::istreambuf_iterator<char>());
+  CHECK(log_text.find("step 6/6") != std::string::npos);
+  CHECK(log_text.find("eta") != std::string::npos);
+  CHECK(log_text.find("val step") != std::string::npos);
+
+  const auto m = load_capture_model(dir.string());
+  CHECK(m->kind == CaptureKind::kEncoder);
+  CHECK(m->info["kind"] == "encoder");
+  CHECK(m->info["training"]["dataset_manifest_sha256"] == "synthetic");
+  CHECK(m->info["vqvae"]["weights_fnv1a64"].get<std::string>().size() == 16);
+  CHECK(m->info["training"]["final"].contains("mpjpe_mm"));
+  CHECK(find_vqvae_dir(dir.string()) == (dir / "vqvae").string());
+  CHECK(find_vqvae_dir((dir / "vqvae").string()) == (dir / "vqvae").string());
+  CHECK_NOTHROW(model::load_vqvae(find_vqvae_dir(dir.string())));
+
+  // The loaded model predicts what the trained one does.
+  const auto imu = torch::from_blob(const_cast<float*>(ds.val.imu.data()), {4, 16, 5, 12}, torch::kFloat);
+  const auto active = mask_tensor({0x1f, 0x2, 0x9, 0x14});
+  const auto a = predict_features(*res.model, imu, active);
+  const auto b = predict_features(*m, imu, active);
+  REQUIRE(a.sizes() == at::IntArrayRef({4, 16, 263}));
+  CHECK(torch::equal(a, b));
+}
+
+TEST_CASE("a stopped and resumed encoder run ends with the uninterrupted run's weights", "[train]") {
+  const auto ds = test::synthetic_dataset(8, 4, 16);
+  const auto vq = test::tiny_vqvae(test::features_of(ds.train));
+  CaptureTrainOptions opt;
+  opt.console = false;
+  opt.out_dir = test::temp_dir("encoder_train_full").string();
+  const auto full = train_encoder(tiny_config(), vq, ds, opt);
+
+  opt.out_dir = test::temp_dir("encoder_train_resumed").string();
+  opt.stop_at_step = 3;
+  const auto part = train_encoder(tiny_config(), vq, ds, opt);
+  REQUIRE_FALSE(part.finished);
+  CHECK(part.step == 3);
+  CHECK(fs::exists(fs::path(opt.out_dir) / "checkpoint" / "state.json"));
+  CHECK_FALSE(fs::exists(fs::path(opt.out_dir) / "model.json"));
+  opt.stop_at_step = 0;
+  opt.resume = true;
+  const auto rest = train_encoder(tiny_config(), vq, ds, opt);
+  REQUIRE(rest.finished);
+  CHECK(rest.step == 6);
+  CHECK(rest.loss.size() == 3);
+  CHECK(rest.loss.back() == full.loss.back());
+  const auto wa = weights(*full.model->encoder), wb = weights(*rest.model->encoder);
+  REQUIRE(wa.size() == wb.size());
+  for (size_t i = 0; i < wa.size(); ++i) CHECK(torch::equal(wa[i], wb[i]));
+
+  // A checkpoint of another architecture is refused.
+  opt.resume = true;
+  opt.stop_at_step = 2;
+  opt.out_dir = test::temp_dir("encoder_train_arch").string();
+  train_encoder(tiny_config(), vq, ds, opt);
+  auto other = tiny_config();
+  other.d_model = 64;
+  opt.stop_at_step = 0;
+  CHECK_THROWS_WITH(train_encoder(other, vq, ds, opt), Catch::Contains("architecture"));
+}
+
+TEST_CASE("the paper's loss (CE + lambda x joint error in mm) trains too", "[train]") {
+  const auto ds = test::synthetic_dataset(8, 0, 16, /*noisy=*/false);
+  const auto vq = test::tiny_vqvae(test::features_of(ds.train));
+  auto cfg = tiny_config();
+  cfg.loss = EncoderLoss::kPaper;
+  cfg.lambda = 0.001;
+  cfg.train.steps = 2;
+  cfg.train.setups = "H,LW+RW";
+  CaptureTrainOptions opt;
+  opt.console = false;
+  opt.out_dir = test::temp_dir("encoder_train_paper").string();
+  const auto res = train_encoder(cfg, vq, ds, opt);
+  CHECK(res.finished);
+  CHECK(res.val.windows == 0);  // no val split
+  CHECK(std::isfinite(res.loss.back()));
+  std::ifstream log((fs::path(opt.out_dir) / "train.log").string());
+  const std::string text((std::istreambuf_iterator<char>(log)), std::istreambuf_iterator<char>());
+  CHECK(text.find("joint_mm") != std::string::npos);
+  CHECK(text.find("2 setups") != std::string::npos);
+}
