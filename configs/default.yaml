@@ -4,7 +4,7 @@ log_level: info            # trace | debug | info | warn | error | off
 description: ""            # initial motion description text (changeable over the control socket)
 
 model:
-  kind: capture            # capture: the trained model in `dir` (libtorch) | kinematic: no model (rest pose,
+  kind: kinematic          # no model ships yet (docs/RESULTS.md); capture: the trained model in `dir` (libtorch) | kinematic: no model (rest pose,
                            # each sensor's bone follows its calibrated orientation; tests and fallback)
   dir: models/default      # a model directory (model.json, weights, normalisation statistics)
   threads: 2               # torch intra-op threads
