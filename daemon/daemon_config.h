@@ -19,7 +19,7 @@ struct ModelSection {
   int threads = 2;  // torch intra-op threads; the machine has 2 cores
   // Which PoseEstimator the daemon runs (daemon/runtime/estimators.h's table): "capture" (the
   // trained model in `dir`, libtorch) or "kinematic" (no model: rest pose, sensor bones follow the IMUs).
-  std::string kind = "capture";
+  std::string kind = "kinematic";
 };
 
 // The calibration pose and stillness thresholds (stream::CalibrationConfig, imu-synthesis.md §5).

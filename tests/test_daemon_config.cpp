@@ -96,7 +96,7 @@ TEST_CASE("the stream section maps onto the resampler, calibration and tokenizer
   CHECK(k.R_world_bone_pose[core::index_of(core::ImuLocation::H)].isIdentity(1e-12));
   CHECK(runtime::tokenizer_config(c).window_tokens == 8);
   const auto s = runtime::estimator_spec(c);
-  CHECK(s.kind == "capture");
+  CHECK(s.kind == "kinematic");  // the default while no trained model ships
   CHECK(s.frame_rate_hz == 30);
   CHECK(s.window_tokens == 8);
 }
