@@ -4,8 +4,8 @@ log_level: info            # trace | debug | info | warn | error | off
 description: ""            # initial motion description text (changeable over the control socket)
 
 model:
-  kind: kinematic          # no model ships yet (docs/RESULTS.md); capture: the trained model in `dir` (libtorch) | kinematic: no model (rest pose,
-                           # each sensor's bone follows its calibrated orientation; tests and fallback)
+  kind: kinematic          # kinematic: no model (rest pose, each sensor's bone follows its calibrated orientation) |
+                           # capture: the trained model in `dir` (libtorch). No trained model ships yet (docs/RESULTS.md).
   dir: models/default      # a model directory (model.json, weights, normalisation statistics)
   threads: 2               # torch intra-op threads
 

@@ -1,6 +1,7 @@
 # Test config: the simulated wearer as fast as possible (virtual clock) for 6 s of stream time,
 # deterministic (nothing dropped), waiting for one subscriber; loopback ports 5741/5742.
-# Used by tests/test_daemon_cli.cpp: `ego4o record --config configs/test-record.yaml --out X`, then `ego4o replay X`.
+# Used by tests/test_daemon_cli.cpp (with free ports): `ego4o record --config configs/test-record.yaml --out X`,
+# then `ego4o replay X`.
 log_level: warn
 model:
   kind: kinematic

@@ -1,5 +1,6 @@
 # Test config: the simulated wearer in real time, the model-free estimator, loopback ports 5731/5732.
-# Used by tests/test_daemon_cli.cpp (serve + tap, the Python example); try it with
+# Used by tests/test_daemon_cli.cpp (serve + tap, the Python example; the test overrides the endpoints
+# with free ports); try it with
 #   ego4o serve --config configs/test-serve.yaml   and   ego4o tap --endpoint tcp://127.0.0.1:5731
 log_level: warn
 model:

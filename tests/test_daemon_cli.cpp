@@ -42,11 +42,12 @@ size_t count_prefix(const std::string& text, const std::string& prefix) {
 
 TEST_CASE("serve publishes to tap and to the Python example, and stops cleanly on SIGTERM",
           "[daemon][integration][cli]") {
-  const auto dir = test::temp_dir("daemon_cli_serve");
-  Child serve({kExe, "serve", "--config", "configs/test-serve.yaml"}, (dir / "serve.out").string(),
-              (dir / "serve.err").string());
+  const auto dir = test::daemon_temp_dir("daemon_cli_serve");
+  const auto ep = test::free_endpoints();
+  Child serve({kExe, "serve", "--config", "configs/test-serve.yaml", "--pub", ep.pub, "--control", ep.ctl},
+              (dir / "serve.out").string(), (dir / "serve.err").string());
 
-  Child tap({kExe, "tap", "--endpoint", "tcp://127.0.0.1:5731", "--count", "45", "--json", "--timeout-s", "10"},
+  Child tap({kExe, "tap", "--endpoint", ep.pub, "--count", "45", "--json", "--timeout-s", "10"},
             (dir / "tap.jsonl").string(), (dir / "tap.err").string());
   const auto tap_rc = tap.wait(20.0);
   REQUIRE(tap_rc);
@@ -59,17 +60,16 @@ TEST_CASE("serve publishes to tap and to the Python example, and stops cleanly o
     if (i > 0) CHECK(poses[i]["seq"].get<uint64_t>() == poses[i - 1]["seq"].get<uint64_t>() + 1);
   }
 
-  Child status(
-      {kExe, "tap", "--endpoint", "tcp://127.0.0.1:5731", "--topic", "status", "--count", "2", "--timeout-s", "10"},
-      (dir / "status.out").string(), (dir / "status.err").string());
+  Child status({kExe, "tap", "--endpoint", ep.pub, "--topic", "status", "--count", "2", "--timeout-s", "10"},
+               (dir / "status.out").string(), (dir / "status.err").string());
   REQUIRE(status.wait(15.0) == std::optional<int>(0));
   const std::string st = test::read_text(dir / "status.out");
   CHECK(count_prefix(st, "status seq=") == 2);
   CHECK_THAT(st, Catch::Contains("rate=") && Catch::Contains("latency p50="));
 
   // The Python example (pyzmq + protobuf from Debian, ego4o_pb2 generated at build time).
-  Child py({"/usr/bin/python3", "examples/python/subscribe.py", "--endpoint", "tcp://127.0.0.1:5731", "--count", "60",
-            "--proto-dir", EGO4O_PY_PROTO_DIR, "--timeout-s", "10"},
+  Child py({"/usr/bin/python3", "examples/python/subscribe.py", "--endpoint", ep.pub, "--count", "60", "--proto-dir",
+            EGO4O_PY_PROTO_DIR, "--timeout-s", "10"},
            (dir / "py.out").string(), (dir / "py.err").string());
   const auto py_rc = py.wait(30.0);
   REQUIRE(py_rc);
@@ -87,13 +87,13 @@ TEST_CASE("serve publishes to tap and to the Python example, and stops cleanly o
 }
 
 TEST_CASE("serve stops with exit code 0 on SIGINT and on the control shutdown", "[daemon][integration][cli]") {
-  const auto dir = test::temp_dir("daemon_cli_stop");
+  const auto dir = test::daemon_temp_dir("daemon_cli_stop");
   {
-    Child serve({kExe, "serve", "--config", "configs/test-serve.yaml", "--pub", "tcp://127.0.0.1:5733", "--control",
-                 "tcp://127.0.0.1:5734"},
+    const auto ep = test::free_endpoints();
+    Child serve({kExe, "serve", "--config", "configs/test-serve.yaml", "--pub", ep.pub, "--control", ep.ctl},
                 (dir / "a.out").string(), (dir / "a.err").string());
     zmq::context_t ctx(1);
-    test::ControlClient ctl(ctx, "tcp://127.0.0.1:5734");
+    test::ControlClient ctl(ctx, ep.ctl);
     std::optional<v1::Reply> rep;
     for (int i = 0; i < 20 && !rep; ++i) rep = ctl.request(test::status_request(), 500);  // until it is up
     REQUIRE(rep);
@@ -109,11 +109,11 @@ TEST_CASE("serve stops with exit code 0 on SIGINT and on the control shutdown", 
     CHECK(*rc == 0);
   }
   {
-    Child serve({kExe, "serve", "--config", "configs/test-serve.yaml", "--pub", "tcp://127.0.0.1:5735", "--control",
-                 "tcp://127.0.0.1:5736"},
+    const auto ep = test::free_endpoints();
+    Child serve({kExe, "serve", "--config", "configs/test-serve.yaml", "--pub", ep.pub, "--control", ep.ctl},
                 (dir / "b.out").string(), (dir / "b.err").string());
-    Child tap({kExe, "tap", "--endpoint", "tcp://127.0.0.1:5735", "--count", "5", "--timeout-s", "10"},
-              (dir / "tap.out").string(), (dir / "tap.err").string());
+    Child tap({kExe, "tap", "--endpoint", ep.pub, "--count", "5", "--timeout-s", "10"}, (dir / "tap.out").string(),
+              (dir / "tap.err").string());
     REQUIRE(tap.wait(15.0) == std::optional<int>(0));  // it is publishing
     serve.signal(SIGINT);
     const auto rc = serve.wait(10.0);
@@ -123,7 +123,7 @@ TEST_CASE("serve stops with exit code 0 on SIGINT and on the control shutdown", 
 }
 
 TEST_CASE("startup errors exit 1 and name the key or the endpoint", "[daemon][integration][cli]") {
-  const auto dir = test::temp_dir("daemon_cli_errors");
+  const auto dir = test::daemon_temp_dir("daemon_cli_errors");
   {
     std::ofstream(dir / "bad.yaml") << "model:\n  kind: kinematic\npublish:\n  num_joints: 23\n";
     Child serve({kExe, "serve", "--config", (dir / "bad.yaml").string()}, (dir / "bad.out").string(),
@@ -134,8 +134,8 @@ TEST_CASE("startup errors exit 1 and name the key or the endpoint", "[daemon][in
   }
   {
     std::ofstream(dir / "nomodel.yaml") << "model:\n  kind: capture\n  dir: /nonexistent/model\n";
-    Child serve({kExe, "serve", "--config", (dir / "nomodel.yaml").string(), "--pub", "tcp://127.0.0.1:5737",
-                 "--control", "tcp://127.0.0.1:5738"},
+    const auto ep = test::free_endpoints();
+    Child serve({kExe, "serve", "--config", (dir / "nomodel.yaml").string(), "--pub", ep.pub, "--control", ep.ctl},
                 (dir / "m.out").string(), (dir / "m.err").string());
     REQUIRE(serve.wait(20.0) == std::optional<int>(1));
     const std::string err = test::read_text(dir / "m.err") + test::read_text(dir / "m.out");
@@ -143,41 +143,43 @@ TEST_CASE("startup errors exit 1 and name the key or the endpoint", "[daemon][in
     CHECK_THAT(err, Catch::Contains("capture") || Catch::Contains("/nonexistent/model"));
   }
   {  // The same endpoint twice: the second daemon names it and exits 1.
-    Child first({kExe, "serve", "--config", "configs/test-serve.yaml", "--pub", "tcp://127.0.0.1:5739", "--control",
-                 "tcp://127.0.0.1:5740"},
+    const auto ep = test::free_endpoints();
+    const std::string other_ctl = test::free_endpoints().ctl;
+    Child first({kExe, "serve", "--config", "configs/test-serve.yaml", "--pub", ep.pub, "--control", ep.ctl},
                 (dir / "f.out").string(), (dir / "f.err").string());
-    Child tap({kExe, "tap", "--endpoint", "tcp://127.0.0.1:5739", "--count", "1", "--timeout-s", "10"},
-              (dir / "t.out").string(), (dir / "t.err").string());
+    Child tap({kExe, "tap", "--endpoint", ep.pub, "--count", "1", "--timeout-s", "10"}, (dir / "t.out").string(),
+              (dir / "t.err").string());
     REQUIRE(tap.wait(15.0) == std::optional<int>(0));
-    Child second({kExe, "serve", "--config", "configs/test-serve.yaml", "--pub", "tcp://127.0.0.1:5739", "--control",
-                  "tcp://127.0.0.1:5749"},
+    Child second({kExe, "serve", "--config", "configs/test-serve.yaml", "--pub", ep.pub, "--control", other_ctl},
                  (dir / "s.out").string(), (dir / "s.err").string());
     REQUIRE(second.wait(20.0) == std::optional<int>(1));
-    CHECK_THAT(test::read_text(dir / "s.err") + test::read_text(dir / "s.out"),
-               Catch::Contains("tcp://127.0.0.1:5739"));
+    CHECK_THAT(test::read_text(dir / "s.err") + test::read_text(dir / "s.out"), Catch::Contains(ep.pub));
     first.signal(SIGTERM);
     CHECK(first.wait(10.0) == std::optional<int>(0));
   }
 }
 
 TEST_CASE("record then replay through the executable publish the same poses", "[daemon][integration][cli]") {
-  const auto dir = test::temp_dir("daemon_cli_record");
+  const auto dir = test::daemon_temp_dir("daemon_cli_record");
   const std::string rec = (dir / "run.e4rec").string();
   // configs/test-record.yaml: 6 s of sim as fast as possible, waiting for one subscriber.
-  Child tap1({kExe, "tap", "--endpoint", "tcp://127.0.0.1:5741", "--topic", "pose", "--json", "--timeout-s", "3"},
+  const auto ep = test::free_endpoints();
+  Child tap1({kExe, "tap", "--endpoint", ep.pub, "--topic", "pose", "--json", "--timeout-s", "3"},
              (dir / "live.jsonl").string(), (dir / "tap1.err").string());
-  Child record({kExe, "record", "--config", "configs/test-record.yaml", "--out", rec}, (dir / "rec.out").string(),
-               (dir / "rec.err").string());
+  Child record(
+      {kExe, "record", "--config", "configs/test-record.yaml", "--out", rec, "--pub", ep.pub, "--control", ep.ctl},
+      (dir / "rec.out").string(), (dir / "rec.err").string());
   const auto rrc = record.wait(60.0);
   REQUIRE(rrc);
   INFO("record stderr: " << test::read_text(dir / "rec.err"));
   CHECK(*rrc == 0);
   REQUIRE(tap1.wait(20.0) == std::optional<int>(0));
 
-  // The replay takes the recorded config (ports, wait_for_subscribers, stream settings).
-  Child tap2({kExe, "tap", "--endpoint", "tcp://127.0.0.1:5741", "--topic", "pose", "--json", "--timeout-s", "3"},
+  // The replay takes the recorded config (wait_for_subscribers, stream settings; endpoints overridden).
+  Child tap2({kExe, "tap", "--endpoint", ep.pub, "--topic", "pose", "--json", "--timeout-s", "3"},
              (dir / "replay.jsonl").string(), (dir / "tap2.err").string());
-  Child replay({kExe, "replay", rec, "--speed", "0"}, (dir / "rep.out").string(), (dir / "rep.err").string());
+  Child replay({kExe, "replay", rec, "--speed", "0", "--pub", ep.pub, "--control", ep.ctl}, (dir / "rep.out").string(),
+               (dir / "rep.err").string());
   const auto prc = replay.wait(60.0);
   REQUIRE(prc);
   INFO("replay stderr: " << test::read_text(dir / "rep.err"));
@@ -200,13 +202,14 @@ TEST_CASE("record then replay through the executable publish the same poses", "[
 }
 
 TEST_CASE("a recording daemon killed with SIGKILL leaves a readable file that replays", "[daemon][integration][cli]") {
-  const auto dir = test::temp_dir("daemon_cli_crash");
+  const auto dir = test::daemon_temp_dir("daemon_cli_crash");
   const std::string rec = (dir / "crash.e4rec").string();
-  Child record({kExe, "record", "--config", "configs/test-serve.yaml", "--out", rec, "--pub", "tcp://127.0.0.1:5743",
-                "--control", "tcp://127.0.0.1:5744"},
-               (dir / "rec.out").string(), (dir / "rec.err").string());
-  Child tap({kExe, "tap", "--endpoint", "tcp://127.0.0.1:5743", "--count", "45", "--timeout-s", "10"},
-            (dir / "tap.out").string(), (dir / "tap.err").string());
+  const auto ep = test::free_endpoints();
+  Child record(
+      {kExe, "record", "--config", "configs/test-serve.yaml", "--out", rec, "--pub", ep.pub, "--control", ep.ctl},
+      (dir / "rec.out").string(), (dir / "rec.err").string());
+  Child tap({kExe, "tap", "--endpoint", ep.pub, "--count", "45", "--timeout-s", "10"}, (dir / "tap.out").string(),
+            (dir / "tap.err").string());
   REQUIRE(tap.wait(15.0) == std::optional<int>(0));  // ~1.5 s of poses: several chunks are on disk
   record.signal(SIGKILL);
   REQUIRE(record.wait(5.0) == std::optional<int>(-SIGKILL));
@@ -219,9 +222,8 @@ TEST_CASE("a recording daemon killed with SIGKILL leaves a readable file that re
   CHECK(imu >= 60 * 5);  // at least a second of five sensors at 60 Hz
 
   // ... and replays to its last whole chunk, exiting 0.
-  Child replay(
-      {kExe, "replay", rec, "--speed", "0", "--pub", "tcp://127.0.0.1:5745", "--control", "tcp://127.0.0.1:5746"},
-      (dir / "rep.out").string(), (dir / "rep.err").string());
+  Child replay({kExe, "replay", rec, "--speed", "0", "--pub", ep.pub, "--control", ep.ctl}, (dir / "rep.out").string(),
+               (dir / "rep.err").string());
   const auto rc = replay.wait(30.0);
   REQUIRE(rc);
   INFO("replay stderr: " << test::read_text(dir / "rep.err"));

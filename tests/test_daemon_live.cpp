@@ -12,24 +12,22 @@ using test::Subscriber;
 
 namespace {
 
-constexpr int kPort = 5701;  // 5701 PUB, 5702 control
-
 std::string live_yaml() {
-  return test::daemon_yaml(kPort,
-                           "  status_period_s: 0.5\n"
-                           "  wait_for_subscribers: 1\n"
-                           "  wait_timeout_s: 5\n",
-                           "stream:\n"
-                           "  stale_after_s: 0.3\n"
-                           "  calibration:\n"
-                           "    window_s: 1.0\n"
-                           "imu:\n"
-                           "  - driver: sim\n"
-                           "    options:\n"
-                           "      rate_hz: 60\n"
-                           "      speed: 1\n"
-                           "      disconnect:\n"
-                           "        - {location: LW, at_s: 2.0, for_s: 1.0}\n");
+  return test::daemon_yaml(
+      "  status_period_s: 0.5\n"
+      "  wait_for_subscribers: 1\n"
+      "  wait_timeout_s: 5\n",
+      "stream:\n"
+      "  stale_after_s: 0.3\n"
+      "  calibration:\n"
+      "    window_s: 1.0\n"
+      "imu:\n"
+      "  - driver: sim\n"
+      "    options:\n"
+      "      rate_hz: 60\n"
+      "      speed: 1\n"
+      "      disconnect:\n"
+      "        - {location: LW, at_s: 2.0, for_s: 1.0}\n");
 }
 
 bool has_event(const std::vector<v1::Event>& ev, v1::EventKind k, v1::ImuLocation loc = v1::IMU_LOCATION_UNSPECIFIED) {
@@ -46,8 +44,8 @@ TEST_CASE("a live daemon publishes poses at the model rate, survives a lost sens
   zmq::context_t ctx(1);
   const double run_s = 5.0;
   DaemonThread d(DaemonThread::options(live_yaml()), run_s);
-  Subscriber sub(ctx, fmt::format("tcp://127.0.0.1:{}", kPort));
-  test::ControlClient ctl(ctx, fmt::format("tcp://127.0.0.1:{}", kPort + 1));
+  Subscriber sub(ctx, d.pub());
+  test::ControlClient ctl(ctx, d.ctl());
 
   // Control while running: a status poll, a description.
   auto rep = ctl.request(test::status_request(41));

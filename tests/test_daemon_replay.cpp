@@ -15,7 +15,6 @@ using test::Subscriber;
 
 namespace {
 
-// Ports: 5711/5712 live, 5713/5714 replay, 5715/5716 truncated replay, 5717/5718 deterministic runs.
 // Both runs share the stream section: frames depend on it.
 const std::string kStream =
     "stream:\n"
@@ -23,8 +22,8 @@ const std::string kStream =
     "  calibration:\n"
     "    window_s: 1.0\n";
 
-std::string live_yaml(int port, const std::string& rec, const std::string& sim_extra, bool deterministic) {
-  return test::daemon_yaml(port, "  send_hwm: 100000\n  wait_for_subscribers: 1\n  wait_timeout_s: 5\n",
+std::string live_yaml(const std::string& rec, const std::string& sim_extra, bool deterministic) {
+  return test::daemon_yaml("  send_hwm: 100000\n  wait_for_subscribers: 1\n  wait_timeout_s: 5\n",
                            kStream + (deterministic ? "  deterministic: true\n" : "") +
                                "record:\n"
                                "  path: " +
@@ -37,8 +36,8 @@ std::string live_yaml(int port, const std::string& rec, const std::string& sim_e
                                sim_extra);
 }
 
-std::string replay_yaml(int port, const std::string& rec) {
-  return test::daemon_yaml(port, "  send_hwm: 100000\n  wait_for_subscribers: 1\n  wait_timeout_s: 5\n",
+std::string replay_yaml(const std::string& rec) {
+  return test::daemon_yaml("  send_hwm: 100000\n  wait_for_subscribers: 1\n  wait_timeout_s: 5\n",
                            kStream +
                                "  deterministic: true\n"
                                "imu:\n"
@@ -57,11 +56,11 @@ struct Run {
   runtime::RunResult result;
 };
 
-Run run_daemon(zmq::context_t& ctx, const std::string& yaml, int port, bool live_clock, std::optional<double> for_s,
+Run run_daemon(zmq::context_t& ctx, const std::string& yaml, bool live_clock, std::optional<double> for_s,
                const std::function<void(test::ControlClient&)>& during = {}) {
   DaemonThread d(DaemonThread::options(yaml, live_clock), for_s);
-  Subscriber sub(ctx, fmt::format("tcp://127.0.0.1:{}", port));
-  test::ControlClient ctl(ctx, fmt::format("tcp://127.0.0.1:{}", port + 1));
+  Subscriber sub(ctx, d.pub());
+  test::ControlClient ctl(ctx, d.ctl());
   if (during) during(ctl);
   REQUIRE(d.wait_done(30.0));
   std::this_thread::sleep_for(std::chrono::milliseconds(100));
@@ -110,16 +109,15 @@ bool has_event(const std::vector<v1::Event>& ev, v1::EventKind k) {
 
 TEST_CASE("replaying a live run's recording reproduces its poses bit for bit", "[daemon][integration][replay]") {
   zmq::context_t ctx(1);
-  const auto dir = test::temp_dir("daemon_replay");
+  const auto dir = test::daemon_temp_dir("daemon_replay");
   const std::string rec = (dir / "live.e4rec").string();
 
   // Live: real time (drop-oldest rings, wall-clock silence fallback), a sensor lost and back, and
   // two control commands whose effect (the active mask) must reappear at the same frames.
   const Run live = run_daemon(
       ctx,
-      live_yaml(5711, rec, "      speed: 1\n      disconnect:\n        - {location: LW, at_s: 2.0, for_s: 0.6}\n",
-                false),
-      5711, true, 4.5, [](test::ControlClient& ctl) {
+      live_yaml(rec, "      speed: 1\n      disconnect:\n        - {location: LW, at_s: 2.0, for_s: 0.6}\n", false),
+      true, 4.5, [](test::ControlClient& ctl) {
         std::this_thread::sleep_for(std::chrono::milliseconds(3000));
         v1::Request m;
         m.mutable_set_active_sensors()->set_mask(0b01110);  // without H and RP
@@ -153,7 +151,7 @@ TEST_CASE("replaying a live run's recording reproduces its poses bit for bit", "
   }
 
   // Replay as fast as possible through the same pipeline.
-  const Run replay = run_daemon(ctx, replay_yaml(5713, rec), 5713, false, std::nullopt);
+  const Run replay = run_daemon(ctx, replay_yaml(rec), false, std::nullopt);
   CHECK(replay.result.exit_code == 0);
   CHECK_THAT(replay.result.reason, Catch::Contains("finished"));
   std::cout << "replay: live " << live.poses.size() << " poses, replay " << replay.poses.size() << " poses\n";
@@ -167,7 +165,7 @@ TEST_CASE("replaying a live run's recording reproduces its poses bit for bit", "
   std::filesystem::copy_file(rec, cut);
   const auto size = std::filesystem::file_size(cut);
   std::filesystem::resize_file(cut, size * 6 / 10 + 7);
-  const Run trunc = run_daemon(ctx, replay_yaml(5715, cut), 5715, false, std::nullopt);
+  const Run trunc = run_daemon(ctx, replay_yaml(cut), false, std::nullopt);
   CHECK(trunc.result.exit_code == 0);
   std::cout << "replay: truncated to 60 % -> " << trunc.poses.size() << " poses\n";
   REQUIRE(trunc.poses.size() > 40);
@@ -179,19 +177,19 @@ TEST_CASE("replaying a live run's recording reproduces its poses bit for bit", "
 TEST_CASE("deterministic runs and their replays agree, and start_recording mid-run writes a replayable file",
           "[daemon][integration][replay]") {
   zmq::context_t ctx(1);
-  const auto dir = test::temp_dir("daemon_replay_det");
+  const auto dir = test::daemon_temp_dir("daemon_replay_det");
   const std::string rec = (dir / "fast.e4rec").string();
   const Run a = run_daemon(
       ctx,
       live_yaml(
-          5717, rec,
+          rec,
           "      speed: 0\n      duration_s: 8\n      disconnect:\n        - {location: RW, at_s: 5.0, for_s: 1.0}\n",
           true),
-      5717, false, std::nullopt);
+      false, std::nullopt);
   CHECK(a.result.exit_code == 0);
   CHECK(a.poses.size() >= 8 * 30 - 8);
   CHECK(a.poses.size() <= 8 * 30);
-  const Run b = run_daemon(ctx, replay_yaml(5717, rec), 5717, false, std::nullopt);
+  const Run b = run_daemon(ctx, replay_yaml(rec), false, std::nullopt);
   REQUIRE(b.poses.size() == a.poses.size());
   check_same(a.poses, b.poses, a.poses.size());
   bool rw_lost = false;
@@ -201,9 +199,9 @@ TEST_CASE("deterministic runs and their replays agree, and start_recording mid-r
   // start_recording / stop_recording over the control socket; the file reads cleanly.
   const std::string mid = (dir / "mid.e4rec").string();
   const Run c = run_daemon(ctx,
-                           test::daemon_yaml(5719, "  wait_for_subscribers: 1\n",
+                           test::daemon_yaml("  wait_for_subscribers: 1\n",
                                              kStream + "imu:\n  - driver: sim\n    options:\n      speed: 1\n"),
-                           5719, true, 2.0, [&](test::ControlClient& ctl) {
+                           true, 2.0, [&](test::ControlClient& ctl) {
                              v1::Request r;
                              r.mutable_stop_recording();
                              auto rep = ctl.request(r);

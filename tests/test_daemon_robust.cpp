@@ -60,13 +60,13 @@ v1::Reply parse_reply(const zmq::message_t& m) {
 
 TEST_CASE("malformed requests and socket garbage are answered or dropped, counted, and never stop the daemon",
           "[daemon][integration]") {
-  constexpr int kPort = 5721;
   zmq::context_t ctx(1);
-  DaemonThread d(DaemonThread::options(test::daemon_yaml(kPort, "  max_request_bytes: 1024\n  status_period_s: 0.5\n",
+  DaemonThread d(DaemonThread::options(test::daemon_yaml("  max_request_bytes: 1024\n  status_period_s: 0.5\n",
                                                          "stream:\n  calibration:\n    window_s: 1.0\n"
                                                          "imu:\n  - driver: sim\n    options:\n      speed: 1\n")));
-  Subscriber sub(ctx, fmt::format("tcp://127.0.0.1:{}", kPort), {"pose"});
-  const std::string ctl_ep = fmt::format("tcp://127.0.0.1:{}", kPort + 1);
+  Subscriber sub(ctx, d.pub(), {"pose"});
+  const std::string ctl_ep = d.ctl();
+  const int pub_port = test::port_of(d.pub()), ctl_port = test::port_of(ctl_ep);
   test::ControlClient ctl(ctx, ctl_ep);
   REQUIRE(sub.wait_for([](const auto& m) { return m.size() >= 8; }, 5.0));
 
@@ -126,11 +126,11 @@ TEST_CASE("malformed requests and socket garbage are answered or dropped, counte
   // Raw TCP on both ports: noise, and a greeting with an unknown mechanism. ZeroMQ drops those
   // peers (noise may also pass as a ZMTP 1.0 peer and be dropped on its first bad frame).
   for (int i = 0; i < 3; ++i) {
-    tcp_send(kPort, noise(4096, 10 + i));
-    tcp_send(kPort + 1, noise(4096, 20 + i));
+    tcp_send(pub_port, noise(4096, 10 + i));
+    tcp_send(ctl_port, noise(4096, 20 + i));
   }
-  tcp_send(kPort, bad_greeting());
-  tcp_send(kPort + 1, bad_greeting());
+  tcp_send(pub_port, bad_greeting());
+  tcp_send(ctl_port, bad_greeting());
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
 
   // Still answering (not wedged) and still publishing.

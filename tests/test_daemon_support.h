@@ -4,9 +4,12 @@
 
 #include <catch2/catch.hpp>
 
+#include <arpa/inet.h>
 #include <fcntl.h>
+#include <netinet/in.h>
 #include <signal.h>
 #include <spawn.h>
+#include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -35,20 +38,55 @@ extern char** environ;
 
 namespace ego4o::test {
 
-// A daemon config on loopback ports `port` (PUB) and `port + 1` (control), the kinematic
-// estimator, quiet logs, and `extra` YAML appended (top-level sections; keys given here must not
-// repeat in extra, so extra holds the sections not listed: stream, imu, record ...).
-inline std::string daemon_yaml(int port, const std::string& publish_extra, const std::string& extra) {
+// A daemon config on loopback with ports the OS picks (tcp://127.0.0.1:0; the test asks the
+// Runtime which), so in-process tests never collide with another run of the suite; the kinematic
+// estimator, quiet logs, `publish_extra` keys in the publish section and `extra` YAML appended
+// (top-level sections not listed here: stream, imu, record ...).
+inline std::string daemon_yaml(const std::string& publish_extra, const std::string& extra) {
   return fmt::format(
       "log_level: warn\n"
       "model:\n  kind: kinematic\n"
       "publish:\n"
-      "  pub_endpoint: tcp://127.0.0.1:{}\n"
-      "  control_endpoint: tcp://127.0.0.1:{}\n"
+      "  pub_endpoint: tcp://127.0.0.1:0\n"
+      "  control_endpoint: tcp://127.0.0.1:0\n"
       "  linger_ms: 200\n"
       "{}"
       "{}",
-      port, port + 1, publish_extra, extra);
+      publish_extra, extra);
+}
+
+// The port of a resolved tcp endpoint ("tcp://127.0.0.1:41234" -> 41234).
+inline int port_of(const std::string& endpoint) { return std::stoi(endpoint.substr(endpoint.rfind(':') + 1)); }
+
+// A TCP port on 127.0.0.1 that is free now (bound to port 0 and closed again): for child daemons,
+// whose endpoints must be known before they start. Another process could take it in between;
+// the kernel hands out ephemeral ports round-robin, so that is unlikely within a test.
+inline int free_port() {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  REQUIRE(fd >= 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  a.sin_port = 0;
+  REQUIRE(::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0);
+  socklen_t len = sizeof a;
+  REQUIRE(::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len) == 0);
+  ::close(fd);
+  return ntohs(a.sin_port);
+}
+
+// A PUB and a control endpoint on free ports.
+struct Endpoints {
+  std::string pub;
+  std::string ctl;
+};
+inline Endpoints free_endpoints() {
+  return {fmt::format("tcp://127.0.0.1:{}", free_port()), fmt::format("tcp://127.0.0.1:{}", free_port())};
+}
+
+// temp_dir() with this process's id in the name, so two runs of the suite never share files.
+inline std::filesystem::path daemon_temp_dir(const std::string& name) {
+  return temp_dir(name + "_" + std::to_string(::getpid()));
 }
 
 // One published message, decoded by topic.
@@ -204,6 +242,8 @@ class DaemonThread {
   ~DaemonThread() { stop("test end"); }
 
   runtime::Runtime& rt() { return *rt_; }
+  std::string pub() const { return rt_->pub_endpoint(); }
+  std::string ctl() const { return rt_->control_endpoint(); }
   bool done() const { return done_.load(); }
   // Waits for the run to end by itself (end of stream, --for-s) at most `timeout_s`; false if not.
   bool wait_done(double timeout_s) {

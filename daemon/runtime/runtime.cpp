@@ -106,6 +106,9 @@ Runtime::Runtime(RuntimeOptions opt)
   } catch (const zmq::error_t& e) {
     throw std::runtime_error("publish.control_endpoint " + cfg_.publish.control_endpoint + ": " + e.what());
   }
+  // Resolved now, on this thread (a socket is used by one thread only): tcp://host:0 binds a free port.
+  pub_endpoint_ = publisher_->endpoint();
+  control_endpoint_ = control_->endpoint();
   if (!cfg_.record.path.empty()) {
     const std::string err = open_recording(cfg_.record.path);
     if (!err.empty()) throw std::runtime_error(err);
@@ -121,8 +124,8 @@ Runtime::~Runtime() {
   ctx_.reset();
 }
 
-std::string Runtime::pub_endpoint() const { return publisher_->endpoint(); }
-std::string Runtime::control_endpoint() const { return control_->endpoint(); }
+std::string Runtime::pub_endpoint() const { return pub_endpoint_; }
+std::string Runtime::control_endpoint() const { return control_endpoint_; }
 
 // ---------------------------------------------------------------------------------------------
 // Run and stop

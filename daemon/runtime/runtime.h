@@ -83,6 +83,7 @@ class Runtime final : private ControlHandler {
   bool running() const { return running_.load(); }
 
   v1::Status status() override;  // thread-safe snapshot (close_period false)
+  // The bound endpoints (a tcp port 0 in the config is resolved to the port the OS chose).
   std::string pub_endpoint() const;
   std::string control_endpoint() const;
   ControlCounters control_counters() const { return dispatcher_->counters(); }
@@ -161,6 +162,7 @@ class Runtime final : private ControlHandler {
   std::unique_ptr<Publisher> publisher_;
   std::unique_ptr<ControlDispatcher> dispatcher_;
   std::unique_ptr<ControlServer> control_;
+  std::string pub_endpoint_, control_endpoint_;
 
   // Pipeline-thread state.
   stream::Resampler resampler_;
