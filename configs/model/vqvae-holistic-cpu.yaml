@@ -11,17 +11,17 @@ codebook_size: 1536             # the part model's total codes, 6 x 256
 down_t: 2
 depth: 3
 dilation_growth: 3
-latent_window_norm: true
+latent_window_norm: false        # measured: the code release's window norm cost 13 mm at 600 steps (docs/RESULTS.md)
 ema_decay: 0.99
 commit_beta: 1.0
 train:
   lr: 5.0e-4
-  batch: 32
-  steps: 2000
-  joint_loss_weight: 0.0
+  batch: 64                     # 64-frame windows (dataset built with --window 64)
+  steps: 8000
+  joint_loss_weight: 40.0       # x MSE (m^2) of root-relative joints through recover_from_ric; measured best of 0/10/40
   seed: 1234
-  checkpoint_every: 500
+  checkpoint_every: 1000
   log_every: 25
-  val_every: 250
+  val_every: 1000
   val_max_windows: 1024
-  threads: 2
+  threads: 1
