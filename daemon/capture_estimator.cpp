@@ -53,11 +53,43 @@ std::array<core::Quat, core::kBodyJoints> local_rotations_from_joints(
   return q;
 }
 
+void continue_root_path(const at::Tensor& features, double heading_prev_rad, const core::Vec3& root_prev_m,
+                        std::array<std::array<core::Vec3, core::kBodyJoints>, 4>& joints_world,
+                        std::array<double, 4>& heading_rad) {
+  TORCH_CHECK(features.dim() == 2 && features.size(0) == kFramesPerStep + 1 && features.size(1) == 263,
+              "continue_root_path: expected [5, 263] features, got ", features.sizes());
+  const auto feats = features.to(torch::kDouble).contiguous();
+  auto fa = feats.accessor<double, 2>();
+  double h = heading_prev_rad;
+  core::Vec3 root = root_prev_m;
+  for (int k = 0; k < kFramesPerStep; ++k) {
+    const int r = k + 1;  // row of this frame; row r - 1 holds the velocities into it
+    // recover_from_ric: feature 0 is half the yaw increment; the root moves by frame r-1's planar
+    // velocity expressed in frame r's heading.
+    h -= 2.0 * fa[r - 1][0];
+    const core::Mat3 Ry = core::rot_y(h);
+    const core::Vec3 step_xz = Ry * core::Vec3(fa[r - 1][1], 0.0, fa[r - 1][2]);
+    root = core::Vec3(root.x() + step_xz.x(), fa[r][3], root.z() + step_xz.z());
+    joints_world[k][0] = root;
+    for (int j = 1; j < core::kBodyJoints; ++j) {
+      const int c = 4 + 3 * (j - 1);
+      joints_world[k][j] = Ry * core::Vec3(fa[r][c], fa[r][c + 1], fa[r][c + 2]) + core::Vec3(root.x(), 0.0, root.z());
+    }
+    heading_rad[k] = h;
+  }
+}
+
 CaptureEstimator::CaptureEstimator(std::shared_ptr<capture::CaptureModel> model, stream::EstimatorSpec spec)
     : model_(std::move(model)), spec_(std::move(spec)) {
   if (model_->kind != capture::CaptureKind::kEncoder) {
     throw std::runtime_error(spec_.model_dir + ": the daemon streams with an encoder model, not a " +
                              capture::to_string(model_->kind));
+  }
+  decoding_ = capture::parse_code_decoding(spec_.decoding);
+  if (spec_.window_tokens > model_->encoder_config.max_token_steps) {
+    throw std::runtime_error("stream.window_tokens " + std::to_string(spec_.window_tokens) + ": the model in " +
+                             spec_.model_dir + " takes at most " +
+                             std::to_string(model_->encoder_config.max_token_steps) + " token steps");
   }
 }
 
@@ -111,32 +143,62 @@ std::vector<stream::PoseFrame> CaptureEstimator::push_step(const stream::TokenSt
       }
     }
   }
-  const auto feats = capture::predict_features(*model_, imu, active);
-  const auto joints = model::recover_from_ric(feats * model_->std + model_->mean).squeeze(0).contiguous();
-  auto j_a = joints.accessor<float, 3>();
 
-  const core::Mat3 R_world_aligned = R_aligned_world.transpose();
-  const core::Vec3 offset(start.root_m.x(), 0.0, start.root_m.z());
+  std::array<Joints, kFramesPerStep> joints{};
+  std::array<double, kFramesPerStep> heading{};
+  const int64_t first_new = step.step * kFramesPerStep;
+  const auto prev = history_.find(first_new - 1);
+  if (spec_.incremental && n >= 2 && prev != history_.end()) {
+    // The newest 4 frames and the one before them; heading and root continue from that frame's.
+    const auto tail = capture::predict_features_tail(*model_, imu, active, kFramesPerStep + 1,
+                                                     decoding_);
+    continue_root_path((tail * model_->std + model_->mean).squeeze(0), prev->second.ric_heading_rad,
+                       prev->second.root_m, joints, heading);
+  } else {
+    const auto feats =
+        capture::predict_features(*model_, imu, active, decoding_);
+    const auto denorm = (feats * model_->std + model_->mean);
+    const auto jt = model::recover_from_ric(denorm).squeeze(0).contiguous();
+    auto j_a = jt.accessor<float, 3>();
+    // The root yaw angle a_t (quaternion half angle) of recover_from_ric: a_t = sum_{k<t} feature0_k.
+    const auto omega = denorm.squeeze(0).select(-1, 0).to(torch::kDouble).contiguous();
+    auto w_a = omega.accessor<double, 1>();
+    double a = 0.0;
+    const core::Mat3 R_world_aligned = R_aligned_world.transpose();
+    const core::Vec3 offset(start.root_m.x(), 0.0, start.root_m.z());
+    for (int f = 0; f < frames; ++f) {
+      if (f > 0) a += w_a[f - 1];
+      const int k = f - (frames - kFramesPerStep);
+      if (k < 0) continue;
+      for (int j = 0; j < core::kBodyJoints; ++j) {
+        const core::Vec3 p(j_a[f][j][0], j_a[f][j][1], j_a[f][j][2]);
+        joints[k][j] = R_world_aligned * p + offset;
+      }
+      heading[k] = start.facing_yaw_rad - 2.0 * a;
+    }
+  }
+  return emit(step, joints, heading);
+}
+
+std::vector<stream::PoseFrame> CaptureEstimator::emit(const stream::TokenStep& step,
+                                                      const std::array<Joints, kFramesPerStep>& joints,
+                                                      const std::array<double, kFramesPerStep>& heading) {
   std::vector<stream::PoseFrame> out;
   for (int k = 0; k < kFramesPerStep; ++k) {
-    const int f = frames - kFramesPerStep + k;
     stream::PoseFrame pf;
     pf.frame_index = step.step * kFramesPerStep + k;
     pf.t_ns = step.newest_sample_t_ns;
-    for (int j = 0; j < core::kBodyJoints; ++j) {
-      const core::Vec3 p(j_a[f][j][0], j_a[f][j][1], j_a[f][j][2]);
-      pf.p_world_m[j] = R_world_aligned * p + offset;
-    }
+    pf.p_world_m = joints[k];
     pf.root_m = pf.p_world_m[0];
     pf.q_local = local_rotations_from_joints(pf.p_world_m);
     pf.active = step.present;
     pf.confidence = 0.0f;  // the model gives none
-    history_[pf.frame_index] = {facing_yaw(pf.p_world_m), pf.root_m};
+    history_[pf.frame_index] = {facing_yaw(pf.p_world_m), pf.root_m, heading[k]};
     out.push_back(pf);
   }
-  // Keep only what a later window can start at.
+  // Keep only what a later window can start at (and the frame before the next step).
   const int64_t oldest_needed = (step.step - spec_.window_tokens + 2) * kFramesPerStep;
-  history_.erase(history_.begin(), history_.lower_bound(oldest_needed));
+  history_.erase(history_.begin(), history_.lower_bound(std::min<int64_t>(oldest_needed, step.step * kFramesPerStep)));
   return out;
 }
 

@@ -18,7 +18,7 @@ namespace ego4o::daemon {
 namespace {
 
 struct EvalArgs {
-  std::string model, data, json, dump, split = "val", setups = "all", noise = "off";
+  std::string model, data, json, dump, split = "val", setups = "all", noise = "off", decoding = "argmax";
   int64_t max_windows = 0;
   int threads = 2;
 };
@@ -59,6 +59,7 @@ int run_capture(const EvalArgs& a) {
   opt.max_windows = a.max_windows;
   opt.dump_dir = a.dump;
   opt.log_progress = true;
+  opt.decoding = capture::parse_code_decoding(a.decoding);
   const auto rep = capture::evaluate_capture(*m, pick_split(d, a.split), d.fps, opt);
   std::cout << rep.to_markdown();
   write_json(a.json, rep.to_json());
@@ -88,6 +89,8 @@ void add_eval_command(CLI::App& app, int& rc) {
   common_options(cap, *args);
   cap->add_option("--setups", args->setups, "all (24 + all five), or a list such as H,LW+RW,all");
   cap->add_option("--noise", args->noise, "Evaluate on the noise-augmented IMUs")->check(CLI::IsMember({"on", "off"}));
+  cap->add_option("--decoding", args->decoding, "Encoder codes: argmax (the paper), sample, or expected (softmax mean)")
+      ->check(CLI::IsMember({"argmax", "sample", "expected"}));
   cap->callback([args, &rc] { rc = run_capture(*args); });
 }
 

@@ -40,6 +40,9 @@ DaemonConfig parse(core::ConfigReader r) {
   m.get("threads", c.model.threads);
   m.check(c.model.threads >= 1 && c.model.threads <= 64, "threads", "must be in [1, 64]");
   m.get("kind", c.model.kind);
+  m.get("incremental", c.model.incremental);
+  m.get("decoding", c.model.decoding);
+  m.check(c.model.decoding == "argmax" || c.model.decoding == "expected", "decoding", "must be argmax or expected");
   m.check(c.model.kind == "capture" || c.model.kind == "kinematic", "kind", "must be capture or kinematic");
   m.finish();
 

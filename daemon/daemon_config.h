@@ -19,7 +19,13 @@ struct ModelSection {
   int threads = 2;  // torch intra-op threads; the machine has 2 cores
   // Which PoseEstimator the daemon runs (daemon/runtime/estimators.h's table): "capture" (the
   // trained model in `dir`, libtorch) or "kinematic" (no model: rest pose, sensor bones follow the IMUs).
+  // configs/default.yaml names "capture" (the shipped model); a config that names none gets the model-free one.
   std::string kind = "kinematic";
+  // Decode only the codes the newest frames depend on (capture kind; stream::EstimatorSpec::incremental).
+  bool incremental = true;
+  // How the encoder's logits become decoder latents: argmax (the paper) or expected (softmax-weighted codes;
+  // the shipped model is 20-40 mm closer with it, docs/RESULTS.md).
+  std::string decoding = "expected";
 };
 
 // The calibration pose and stillness thresholds (stream::CalibrationConfig, imu-synthesis.md §5).

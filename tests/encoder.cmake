@@ -6,3 +6,6 @@ ego4o_add_test(test_encoder_model LABEL unit LIBS ego4o_capture)
 ego4o_add_test(test_encoder_train LABEL unit LIBS ego4o_capture)
 ego4o_add_test(test_encoder_eval LABEL unit LIBS ego4o_capture)
 ego4o_add_test(test_baseline LABEL unit LIBS ego4o_capture)
+# The daemon's libtorch estimator (daemon/capture_estimator.cpp, compiled in): tail decoding, incremental vs naive.
+ego4o_add_test(test_capture_estimator LABEL unit LIBS ego4o_capture ego4o_stream)
+target_sources(test_capture_estimator PRIVATE ${PROJECT_SOURCE_DIR}/daemon/capture_estimator.cpp)

@@ -54,7 +54,11 @@ TEST_CASE("evaluation of a prediction equal to the ground truth gives 0 mm", "[e
   REQUIRE(rep.all_five);
   CHECK(rep.all_five->name == "all");
   CHECK(rep.to_markdown().find("| mean-24 |") != std::string::npos);
-  CHECK(rep.to_json()["setups"].size() == 25);
+  const auto j = rep.to_json();
+  CHECK(j["setups"].size() == 25);
+  CHECK(j["setups"].contains("H"));
+  CHECK(j["setups"]["all"]["mpjpe_mm"].get<double>() < 1e-3);
+  CHECK(j["mean"]["name"] == "mean-24");
 
   // A prediction lifted by 5 cm: the root-relative metrics stay 0, the global error is 50 mm.
   CaptureEvalOptions two;
@@ -111,7 +115,7 @@ TEST_CASE("joint dumps hold GT and prediction per window, little-endian float32"
   CHECK(diff.select(-1, 0).abs().max().item<float>() < 1e-5f);
 }
 
-TEST_CASE("a capture model evaluates through the same path, argmax or sampled codes", "[eval]") {
+TEST_CASE("a capture model evaluates through the same path, argmax, sampled or expected codes", "[eval]") {
   const auto ds = test::synthetic_dataset(4, 3, 16);
   auto vq = test::tiny_vqvae(test::features_of(ds.train));
   EncoderConfig c;
@@ -140,8 +144,15 @@ TEST_CASE("a capture model evaluates through the same path, argmax or sampled co
   CHECK(again.setups[0].mpjpe_mm == a.setups[0].mpjpe_mm);  // argmax: bit for bit
   opt.decoding = CodeDecoding::kSample;
   const auto s = evaluate_capture(m, ds.val, 30.0, opt);
-  CHECK(s.model.find("sampled") != std::string::npos);
+  CHECK(s.model.find("(sample codes)") != std::string::npos);
   CHECK(std::isfinite(s.setups[1].mpjpe_mm));
+  opt.decoding = CodeDecoding::kExpected;
+  const auto e = evaluate_capture(m, ds.val, 30.0, opt);
+  CHECK(e.model.find("(expected codes)") != std::string::npos);
+  CHECK(std::isfinite(e.setups[0].mpjpe_mm));
+  CHECK(e.setups[0].mpjpe_mm != a.setups[0].mpjpe_mm);  // a mixture of codes, not the argmax one
+  CHECK(parse_code_decoding("expected") == CodeDecoding::kExpected);
+  CHECK_THROWS_AS(parse_code_decoding("mean"), std::invalid_argument);
 }
 
 TEST_CASE("VQ-VAE reconstruction evaluation: overall and per description", "[eval]") {

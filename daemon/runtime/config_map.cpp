@@ -85,6 +85,8 @@ stream::EstimatorSpec estimator_spec(const daemon::DaemonConfig& c) {
   s.threads = c.model.threads;
   s.frame_rate_hz = static_cast<int>(std::lround(c.stream.model_rate_hz));
   s.window_tokens = c.stream.window_tokens;
+  s.incremental = c.model.incremental;
+  s.decoding = c.model.decoding;
   return s;
 }
 

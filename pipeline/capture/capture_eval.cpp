@@ -130,10 +130,10 @@ PoseSummary mean_of(const std::vector<const PoseSummary*>& items, const std::str
 
 json CaptureReport::to_json() const {
   json j = {{"model", model}, {"noisy", noisy},       {"fps", fps},        {"windows_per_setup", windows},
-            {"frames", frames}, {"seconds", seconds}, {"setups", json::array()}};
-  for (const auto& s : setups) j["setups"].push_back(capture::to_json(s));
-  if (mean_paper) j["mean_paper"] = capture::to_json(*mean_paper);
-  if (all_five) j["all_five"] = capture::to_json(*all_five);
+            {"frames", frames}, {"seconds", seconds}, {"setups", json::object()}};
+  // The layout: {"setups": {"H": {...}, ..., "all": {...}}, "mean": {...}} (mean over the 24).
+  for (const auto& s : setups) j["setups"][s.name] = capture::to_json(s);
+  if (mean_paper) j["mean"] = capture::to_json(*mean_paper);
   return j;
 }
 
@@ -141,9 +141,8 @@ std::string CaptureReport::to_markdown() const {
   std::string out = fmt::format("{}: {} windows x {} frames at {} fps per setup, {} inputs\n\n", model, windows,
                                 frames, fps, noisy ? "noisy" : "clean");
   out += kTableHead;
-  for (const auto& s : setups) out += row(s);
+  for (const auto& s : setups) out += row(s);  // "all" (the five) is one of them
   if (mean_paper) out += row(*mean_paper);
-  if (all_five) out += row(*all_five);
   return out;
 }
 
@@ -229,7 +228,9 @@ CaptureReport evaluate_capture(CaptureModel& model, const dataset::Split& split,
   std::string name = to_string(model.kind);
   if (model.kind == CaptureKind::kEncoder && !model.encoder_config.name.empty()) name += " " + model.encoder_config.name;
   if (model.kind == CaptureKind::kBaseline && !model.baseline_config.name.empty()) name += " " + model.baseline_config.name;
-  if (model.kind == CaptureKind::kEncoder && opt.decoding == CodeDecoding::kSample) name += " (sampled codes)";
+  if (model.kind == CaptureKind::kEncoder && opt.decoding != CodeDecoding::kArgmax) {
+    name += " (" + to_string(opt.decoding) + " codes)";
+  }
   return evaluate_capture(f, model.mean, model.std, model.frames_multiple(), split, fps, opt, name);
 }
 

@@ -207,6 +207,34 @@ std::string find_vqvae_dir(const std::string& dir_str) {
   throw std::runtime_error((dir / kCaptureInfoFile).string() + ": kind '" + kind + "' holds no VQ-VAE");
 }
 
+namespace {
+// Latents [B, P*d, T'] the decoder reads, from the encoder's logits [B, P, T', K].
+at::Tensor latents_from_logits(CaptureModel& m, const at::Tensor& logits, CodeDecoding decoding) {
+  switch (decoding) {
+    case CodeDecoding::kArgmax: return m.vqvae->dequantize(argmax_codes(logits));
+    case CodeDecoding::kSample: return m.vqvae->dequantize(sampled_codes(logits));
+    case CodeDecoding::kExpected: return codes_to_latents(torch::softmax(logits, -1), *m.vqvae);
+  }
+  throw std::logic_error("latents_from_logits: unknown decoding");
+}
+}  // namespace
+
+CodeDecoding parse_code_decoding(const std::string& name) {
+  if (name == "argmax") return CodeDecoding::kArgmax;
+  if (name == "sample") return CodeDecoding::kSample;
+  if (name == "expected") return CodeDecoding::kExpected;
+  throw std::invalid_argument("code decoding '" + name + "': expected argmax, sample or expected");
+}
+
+std::string to_string(CodeDecoding d) {
+  switch (d) {
+    case CodeDecoding::kArgmax: return "argmax";
+    case CodeDecoding::kSample: return "sample";
+    case CodeDecoding::kExpected: return "expected";
+  }
+  return "?";
+}
+
 at::Tensor predict_features(CaptureModel& m, const at::Tensor& imu, const at::Tensor& active, CodeDecoding decoding,
                             const at::Tensor& text, const at::Tensor& image) {
   torch::NoGradGuard ng;
@@ -216,8 +244,7 @@ at::Tensor predict_features(CaptureModel& m, const at::Tensor& imu, const at::Te
     m.encoder->eval();
     m.vqvae->eval();
     const auto logits = m.encoder->forward(build_imu_tokens(imu, active), text, image);
-    const auto codes = decoding == CodeDecoding::kArgmax ? argmax_codes(logits) : sampled_codes(logits);
-    auto out = m.vqvae->decode_indices(codes);
+    auto out = m.vqvae->decode_latents(latents_from_logits(m, logits, decoding));
     m.encoder->train(enc_training);
     m.vqvae->train(vq_training);
     return out;
@@ -228,6 +255,31 @@ at::Tensor predict_features(CaptureModel& m, const at::Tensor& imu, const at::Te
   auto out = m.baseline->forward(build_baseline_inputs(imu, active));
   m.baseline->train(training);
   return out;
+}
+
+at::Tensor predict_features_tail(CaptureModel& m, const at::Tensor& imu, const at::Tensor& active,
+                                 int64_t tail_frames, CodeDecoding decoding) {
+  torch::NoGradGuard ng;
+  if (m.kind != CaptureKind::kEncoder || !m.encoder || !m.vqvae) {
+    throw std::logic_error("predict_features_tail: needs a loaded encoder model");
+  }
+  const int64_t frames = imu.size(1);
+  if (tail_frames <= 0 || tail_frames > frames) {
+    throw std::invalid_argument("predict_features_tail: tail_frames must be in [1, frames]");
+  }
+  const bool enc_training = m.encoder->is_training(), vq_training = m.vqvae->is_training();
+  m.encoder->eval();
+  m.vqvae->eval();
+  const auto logits = m.encoder->forward(build_imu_tokens(imu, active), at::Tensor(), at::Tensor());
+  const auto& vc = m.vqvae->config();
+  const int64_t fpc = vc.frames_per_code();
+  const int64_t need = (tail_frames + fpc - 1) / fpc + vc.decoder_context_codes();
+  const int64_t have = logits.size(2);
+  const auto tail_logits = need < have ? logits.narrow(2, have - need, need) : logits;  // [B, P, T', K]
+  auto out = m.vqvae->decode_latents(latents_from_logits(m, tail_logits, decoding));
+  m.encoder->train(enc_training);
+  m.vqvae->train(vq_training);
+  return out.narrow(1, out.size(1) - tail_frames, tail_frames);
 }
 
 }  // namespace ego4o::capture

@@ -37,7 +37,11 @@ enum class CaptureKind { kEncoder, kBaseline };
 std::string to_string(CaptureKind kind);  // "encoder" | "baseline"
 
 // How the encoder turns logits into codes at inference (conventions.md: argmax; the code release samples).
-enum class CodeDecoding { kArgmax, kSample };
+// kExpected: the softmax-weighted mean of each part's codebook vectors (not in the paper; measured in
+// docs/RESULTS.md: a model that is often unsure of the code gives a smoother, closer pose).
+enum class CodeDecoding { kArgmax, kSample, kExpected };
+CodeDecoding parse_code_decoding(const std::string& name);  // "argmax" | "sample" | "expected"; throws otherwise
+std::string to_string(CodeDecoding decoding);
 
 // A loaded model, shared and read-only at inference (modules in eval mode).
 struct CaptureModel {
@@ -64,6 +68,13 @@ struct CaptureModel {
 at::Tensor predict_features(CaptureModel& model, const at::Tensor& imu, const at::Tensor& active,
                             CodeDecoding decoding = CodeDecoding::kArgmax, const at::Tensor& text = {},
                             const at::Tensor& image = {});
+
+// The last `tail_frames` frames of predict_features (the encoder kind only): the encoder runs on the whole
+// window (its attention sees every token), but the decoder only gets the codes those frames depend on
+// (VqvaeConfig::decoder_context_codes), so the result equals predict_features(...).narrow(1, T - tail, tail)
+// up to float rounding at a fraction of the decoder's cost. -> normalised features [B, tail_frames, 263].
+at::Tensor predict_features_tail(CaptureModel& model, const at::Tensor& imu, const at::Tensor& active,
+                                 int64_t tail_frames, CodeDecoding decoding = CodeDecoding::kArgmax);
 
 // Writers (create the directory; model.json last). `training` goes to model.json's "training".
 // save_encoder_model copies vqvae.dir when it is a complete VQ-VAE directory, else saves vqvae.model.

@@ -157,4 +157,21 @@ void vqvae_config_to_json(const VqvaeConfig& c, nlohmann::json& j) {
          {"threads", t.threads}}}};
 }
 
+int VqvaeConfig::decoder_context_codes() const {
+  // Radius in output frames, layer by layer (all convolutions k3, "same" padding): in_conv at the code
+  // rate; per up level the Resnet1D's dilated k3 convolutions (radius = dilation) then, after the x2
+  // nearest up-sampling, a k3 conv; mid_conv and out_conv at the frame rate.
+  int dilation_sum = 0;
+  for (int d = 0, g = 1; d < depth; ++d, g *= dilation_growth) dilation_sum += g;
+  const int fpc = frames_per_code();
+  int radius_frames = fpc;  // in_conv
+  for (int level = 0, scale = fpc; level < down_t; ++level, scale /= 2) {
+    radius_frames += dilation_sum * scale + scale / 2;
+  }
+  radius_frames += 2;  // mid_conv, out_conv
+  // A frame at the start of its code reaches back ceil(radius / fpc) codes (frames later in a code fewer;
+  // measured bit for bit in tests/test_capture_estimator.cpp).
+  return (radius_frames + fpc - 1) / fpc;
+}
+
 }  // namespace ego4o::model

@@ -46,6 +46,10 @@ struct VqvaeConfig {
   int num_parts() const { return mode == VqvaeMode::kPart ? static_cast<int>(part_dims.size()) : 1; }
   int latent_channels() const { return num_parts() * code_dim; }  // decoder input channels
   int frames_per_code() const { return 1 << down_t; }
+  // How many codes before a frame's own code the decoder reads (its left receptive field, from the
+  // layer sizes of DecoderImpl): decoding only the last n + decoder_context_codes() codes of a window
+  // gives the same last n * frames_per_code() frames as decoding the whole window.
+  int decoder_context_codes() const;
 };
 
 std::string to_string(VqvaeMode mode);  // "part" | "holistic"

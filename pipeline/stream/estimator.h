@@ -35,6 +35,11 @@ struct EstimatorSpec {
   int threads = 2;         // model.threads (intra-op threads)
   int frame_rate_hz = 30;  // stream.model_rate_hz
   int window_tokens = 37;  // stream.window_tokens
+  // model.incremental: per new token decode only what the newest frames depend on and continue the
+  // root path from the last published frame; false recomputes the whole window (the naive reference
+  // `ego4o bench stream` compares against).
+  bool incremental = true;
+  std::string decoding = "expected";  // model.decoding: argmax | expected (capture::CodeDecoding)
 };
 
 // Turns the token stream of one wearer into poses. Called from ONE thread (the daemon's inference

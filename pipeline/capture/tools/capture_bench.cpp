@@ -5,7 +5,9 @@
 //   ego4o_capture_bench speed [--root REPO]
 //   ego4o_capture_bench train-encoder DATASET VQVAE_DIR CONFIG OUT_DIR [resume]
 //   ego4o_capture_bench train-baseline DATASET CONFIG OUT_DIR [resume]
-//   ego4o_capture_bench eval DATASET MODEL_DIR [noisy] [max_windows] [sample]
+//   ego4o_capture_bench eval DATASET MODEL_DIR|mean [clean|noisy] [max_windows] [argmax|sample] [val|train]
+//   ego4o_capture_bench check DATASET      (IMU axes and accelerations against the joints)
+//   ego4o_capture_bench profile THREADS [VQVAE_DIR]
 #include <torch/torch.h>
 
 #include <spdlog/spdlog.h>
@@ -228,8 +230,50 @@ int profile(const std::string& root, int threads, const std::string& vq_dir) {
   return 0;
 }
 
-int eval(const std::string& ds_dir, const std::string& model_dir, bool noisy, int64_t max_windows, bool sample) {
+// Sanity of a dataset's IMU tensors against its joints: bone directions vs sensor axes, accelerations vs the
+// second difference of the joints near the sites (conventions.md "IMUs").
+int check(const std::string& ds_dir) {
   const auto d = dataset::load_dataset(ds_dir);
+  const auto& s = d.val;
+  const int64_t n = s.windows, t = s.frames;
+  const auto imu = torch::from_blob(const_cast<float*>(s.imu.data()), {n, t, 5, 12});
+  const auto j = torch::from_blob(const_cast<float*>(s.joints.data()), {n, t, 22, 3});
+  const auto r = imu.narrow(-1, 3, 9).reshape({n, t, 5, 3, 3});
+  auto unit = [](const at::Tensor& v) { return v / v.norm(2, -1, true); };
+  auto dotm = [](const at::Tensor& a, const at::Tensor& b) { return (a * b).sum(-1).mean().item<double>(); };
+  const auto col = [&](int loc, int axis) { return r.select(2, loc).select(-1, axis); };  // R e_axis
+  std::cout << "LW  R e_x . forearm " << dotm(col(1, 0), unit(j.select(2, 20) - j.select(2, 18))) << "\n";
+  std::cout << "RW -R e_x . forearm " << dotm(-col(2, 0), unit(j.select(2, 21) - j.select(2, 19))) << "\n";
+  std::cout << "LP -R e_y . thigh   " << dotm(-col(3, 1), unit(j.select(2, 4) - j.select(2, 1))) << "\n";
+  std::cout << "H   R e_y . neck->head " << dotm(col(0, 1), unit(j.select(2, 15) - j.select(2, 12))) << "\n";
+  const auto fps = d.fps;
+  for (auto [loc, joint] : std::vector<std::pair<int, int>>{{0, 15}, {1, 20}, {3, 1}}) {
+    const auto p = j.select(2, joint);
+    const auto a = (p.narrow(1, 2, t - 2) - 2 * p.narrow(1, 1, t - 2) + p.narrow(1, 0, t - 2)) * fps * fps;
+    const auto m = imu.select(2, loc).narrow(-1, 0, 3).narrow(1, 1, t - 2);
+    const auto c = torch::stack({a.reshape({-1}), m.reshape({-1})});
+    std::cout << "loc " << loc << " acc std " << m.std().item<double>() << " joint " << joint << " 2nd-diff std "
+              << a.std().item<double>() << " corr " << torch::corrcoef(c)[0][1].item<double>() << "\n";
+  }
+  return 0;
+}
+
+int eval(const std::string& ds_dir, const std::string& model_dir, bool noisy, int64_t max_windows, bool sample,
+         bool train_split) {
+  const auto d = dataset::load_dataset(ds_dir);
+  if (model_dir == "mean") {  // the dataset's mean features for every window: the floor any model must beat
+    CaptureEvalOptions o;
+    o.max_windows = max_windows;
+    o.setups = parse_setups("all");
+    const auto mean = torch::from_blob(const_cast<float*>(d.mean.data()), {263}).clone();
+    const auto stdv = torch::from_blob(const_cast<float*>(d.std.data()), {263}).clone();
+    FeaturePredictor zero = [](const at::Tensor& imu, const at::Tensor&, const std::vector<int64_t>&) {
+      return torch::zeros({imu.size(0), imu.size(1), 263});
+    };
+    const auto rep = evaluate_capture(zero, mean, stdv, 4, train_split ? d.train : d.val, d.fps, o, "mean features");
+    std::cout << rep.to_markdown() << std::endl;
+    return 0;
+  }
   auto m = load_capture_model(model_dir);
   torch::set_num_threads(2);
   CaptureEvalOptions o;
@@ -237,7 +281,7 @@ int eval(const std::string& ds_dir, const std::string& model_dir, bool noisy, in
   o.max_windows = max_windows;
   o.log_progress = true;
   o.decoding = sample ? CodeDecoding::kSample : CodeDecoding::kArgmax;
-  const auto rep = evaluate_capture(*m, d.val, d.fps, o);
+  const auto rep = evaluate_capture(*m, train_split ? d.train : d.val, d.fps, o);
   std::cout << rep.to_markdown() << "\n(" << rep.seconds << " s)\n";
   return 0;
 }
@@ -248,6 +292,7 @@ int main(int argc, char** argv) {
   std::vector<std::string> a(argv + 1, argv + argc);
   try {
     if (!a.empty() && a[0] == "profile") return profile(EGO4O_SOURCE_DIR, a.size() > 1 ? std::stoi(a[1]) : 2, a.size() > 2 ? a[2] : "");
+    if (a.size() >= 2 && a[0] == "check") return check(a[1]);
     if (!a.empty() && a[0] == "speed") return speed(a.size() > 2 && a[1] == "--root" ? a[2] : EGO4O_SOURCE_DIR);
     if (a.size() >= 5 && a[0] == "train-encoder") {
       const auto d = dataset::load_dataset(a[1]);
@@ -268,7 +313,7 @@ int main(int argc, char** argv) {
     }
     if (a.size() >= 3 && a[0] == "eval") {
       return eval(a[1], a[2], a.size() > 3 && a[3] == "noisy", a.size() > 4 ? std::stoll(a[4]) : 0,
-                  a.size() > 5 && a[5] == "sample");
+                  a.size() > 5 && a[5] == "sample", a.size() > 6 && a[6] == "train");
     }
   } catch (const std::exception& e) {
     std::cerr << "error: " << e.what() << "\n";
