@@ -19,6 +19,8 @@ void add_serve_command(CLI::App& app, int& rc);
 void add_tap_command(CLI::App& app, int& rc);
 void add_record_command(CLI::App& app, int& rc);
 void add_replay_command(CLI::App& app, int& rc);
+// Benchmarks: `ego4o bench stream` (docs/PERFORMANCE.md).
+void add_bench_command(CLI::App& app, int& rc);
 
 // The pose estimators the daemon offers (model.kind), an explicit table (daemon/cmd_serve.cpp):
 // the runtime's model-free ones plus the libtorch ones this executable links.

@@ -20,6 +20,7 @@ int main(int argc, char** argv) {
   ego4o::daemon::add_tap_command(app, rc);
   ego4o::daemon::add_record_command(app, rc);
   ego4o::daemon::add_replay_command(app, rc);
+  ego4o::daemon::add_bench_command(app, rc);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
