@@ -3,7 +3,7 @@ BUILD_DIR ?= build
 JOBS ?= $(shell nproc)
 EGO4O := $(BUILD_DIR)/daemon/ego4o
 
-.PHONY: all deps configure build test demo data format clean
+.PHONY: all deps configure build test demo model data format clean
 
 all: build
 
@@ -26,8 +26,21 @@ test: build
 data:
 	bash scripts/unpack-data.sh $(BUILD_DIR)/data
 
+# The daemon on the simulated wearer with the shipped model, a subscriber printing poses for a few seconds.
 demo: build
-	$(EGO4O) doctor
+	bash scripts/demo.sh $(BUILD_DIR)
+
+# Rebuilds models/default from ../shared/data (docs/RESULTS.md): two datasets (64-frame windows for the
+# VQ-VAE, 150-frame windows with noisy IMUs for the encoder), the cpu VQ-VAE, then the cpu encoder against
+# it. About 75 min on this 2-core machine; runs/model/ keeps the intermediate outputs (and their train.log).
+MODEL_RUN ?= runs/model
+model: build data
+	$(EGO4O) dataset build --input $(BUILD_DIR)/data --out $(MODEL_RUN)/ds64 --window 64 --stride 8 --val-stride 32 --threads 2
+	$(EGO4O) dataset build --input $(BUILD_DIR)/data --out $(MODEL_RUN)/ds150 --stride 10 --val-stride 30 --threads 2
+	$(EGO4O) train vqvae --config configs/model/vqvae-cpu.yaml --data $(MODEL_RUN)/ds64 --out $(MODEL_RUN)/vqvae --threads 1
+	$(EGO4O) train encoder --config configs/model/encoder-cpu.yaml --vqvae $(MODEL_RUN)/vqvae --data $(MODEL_RUN)/ds150 \
+	  --out $(MODEL_RUN)/default --threads 1
+	rm -rf models/default && mkdir -p models && cp -r $(MODEL_RUN)/default models/default
 
 format:
 	find daemon drivers pipeline proto tests -name '*.h' -o -name '*.cpp' | xargs clang-format -i

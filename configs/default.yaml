@@ -4,10 +4,14 @@ log_level: info            # trace | debug | info | warn | error | off
 description: ""            # initial motion description text (changeable over the control socket)
 
 model:
-  kind: kinematic          # kinematic: no model (rest pose, each sensor's bone follows its calibrated orientation) |
-                           # capture: the trained model in `dir` (libtorch). No trained model ships yet (docs/RESULTS.md).
+  kind: capture            # capture: the trained model in `dir` (libtorch; models/default ships, `make model`
+                           # rebuilds it) | kinematic: no model (rest pose, each sensor's bone follows its
+                           # calibrated orientation; tests and fallback)
   dir: models/default      # a model directory (model.json, weights, normalisation statistics)
   threads: 2               # torch intra-op threads
+  incremental: true        # decode only what the newest frames depend on (false: the whole window per token)
+  decoding: expected       # encoder logits -> decoder: expected (softmax-weighted codebook mean; measured closer
+                           # with the shipped model, docs/RESULTS.md) | argmax (the paper)
 
 stream:
   model_rate_hz: 30        # every sensor is resampled to this rate on one clock (a whole number)

@@ -14,8 +14,13 @@ using namespace ego4o;
 TEST_CASE("configs/default.yaml spells out the defaults of every runtime key", "[daemon][config]") {
   const auto f = daemon::load_daemon_config(std::string(EGO4O_SOURCE_DIR) + "/configs/default.yaml");
   const auto d = daemon::parse_daemon_config("{}");
-  CHECK(f.model.kind == d.model.kind);
+  // The one deliberate difference: the shipped config streams with the shipped model (models/default), an
+  // empty config with the model-free estimator (the runtime library alone knows only that one).
+  CHECK(f.model.kind == "capture");
+  CHECK(d.model.kind == "kinematic");
   CHECK(f.model.dir == d.model.dir);
+  CHECK(f.model.incremental == d.model.incremental);
+  CHECK(f.model.decoding == d.model.decoding);
   CHECK(f.stream.max_latency_s == d.stream.max_latency_s);
   CHECK(f.stream.max_backlog_frames == d.stream.max_backlog_frames);
   CHECK(f.stream.inference_queue == d.stream.inference_queue);
@@ -96,7 +101,7 @@ TEST_CASE("the stream section maps onto the resampler, calibration and tokenizer
   CHECK(k.R_world_bone_pose[core::index_of(core::ImuLocation::H)].isIdentity(1e-12));
   CHECK(runtime::tokenizer_config(c).window_tokens == 8);
   const auto s = runtime::estimator_spec(c);
-  CHECK(s.kind == "kinematic");  // the default while no trained model ships
+  CHECK(s.kind == "kinematic");  // the default of a config that names no model kind
   CHECK(s.frame_rate_hz == 30);
   CHECK(s.window_tokens == 8);
 }

@@ -11,13 +11,13 @@ train:
   lr: 3.0e-4                    # IMUPoser
   batch: 16
   epochs: 0
-  steps: 1200
+  steps: 2400
   seed: 1234
   setups: train
   noisy_input: true
   grad_clip: 0.0
-  checkpoint_every: 200
+  checkpoint_every: 500
   log_every: 25
-  val_every: 200
+  val_every: 800
   val_max_windows: 0
   threads: 1                    # one thread: on this shared 2-core machine 2 threads ran 3-4x slower under load (OpenMP waits)

@@ -1,5 +1,5 @@
-# Multi-modal encoder sized to train on a 2-core CPU in about half an hour, against configs/model/vqvae-cpu.yaml
-# (K = 512 codes per part). Same architecture as encoder-paper.yaml: narrower, 2 + 2 layers.
+# Multi-modal encoder sized to train on a 2-core CPU in about 40 min (2400 steps, ~1 step/s with 1 thread), against
+# configs/model/vqvae-cpu.yaml (K = 256 codes per part). Same architecture as encoder-paper.yaml: narrower, 2 + 2 layers.
 name: cpu
 d_model: 128
 heads: 4
@@ -21,13 +21,13 @@ train:
   lr: 3.0e-4                    # higher than the paper's 1e-4: a short run
   batch: 16
   epochs: 0
-  steps: 1200                   # the budget; configs/model/baseline-cpu.yaml gets the same steps x batch
+  steps: 2400                   # the budget; configs/model/baseline-cpu.yaml gets the same steps x batch
   seed: 1234
   setups: train
   noisy_input: true
   grad_clip: 0.0
-  checkpoint_every: 200
+  checkpoint_every: 400
   log_every: 25
-  val_every: 200
+  val_every: 800
   val_max_windows: 0
   threads: 1                    # one thread: on this shared 2-core machine 2 threads ran 3-4x slower under load (OpenMP waits)

@@ -1,0 +1,32 @@
+# ego4o multi-modal encoder configuration (written by save_encoder_config) (every key is listed)
+name: cpu
+d_model: 128
+heads: 4
+layers1: 2
+ffn1: 512
+width2: 128
+heads2: 4
+layers2: 2
+ffn2: 512
+dropout: 0.10000000000000001
+text_dim: 512
+image_dim: 512
+slot_embedding: false
+max_token_steps: 64
+gumbel_tau: 1
+loss: code
+lambda: 1
+train:
+  lr: 0.00029999999999999997
+  batch: 16
+  epochs: 0
+  steps: 2400
+  seed: 1234
+  setups: train
+  noisy_input: true
+  grad_clip: 0
+  checkpoint_every: 400
+  log_every: 25
+  val_every: 800
+  val_max_windows: 0
+  threads: 1
