@@ -21,6 +21,7 @@
 #include "daemon/commands.h"
 #include "daemon/daemon_config.h"
 #include "daemon/runtime/daemon_run.h"
+#include "daemon/runtime/latency.h"
 #include "daemon/runtime/runtime.h"
 #include "pipeline/capture/capture_model.h"
 #include "pipeline/core/clock.h"
@@ -46,27 +47,19 @@ struct BenchArgs {
   bool json_flag = false;
 };
 
-struct Percentiles {
-  double mean = 0, p50 = 0, p99 = 0, max = 0;
-  size_t n = 0;
+// Nearest-rank percentiles as the daemon's status reports them (runtime::summarize_latency), and the mean.
+struct Timing {
+  runtime::LatencySummary pct;
+  double mean_ms = 0;
 };
 
-Percentiles percentiles(std::vector<double> v) {
-  Percentiles p;
-  if (v.empty()) return p;
-  std::sort(v.begin(), v.end());
-  auto rank = [&](double q) {  // nearest rank
-    const size_t i = static_cast<size_t>(std::ceil(q * static_cast<double>(v.size())));
-    return v[std::min(v.size() - 1, i == 0 ? 0 : i - 1)];
-  };
+Timing timing(const std::vector<int64_t>& values_ns) {
+  Timing t;
+  t.pct = runtime::summarize_latency(values_ns, values_ns.size());
   double sum = 0;
-  for (double x : v) sum += x;
-  p.mean = sum / static_cast<double>(v.size());
-  p.p50 = rank(0.50);
-  p.p99 = rank(0.99);
-  p.max = v.back();
-  p.n = v.size();
-  return p;
+  for (int64_t v : values_ns) sum += static_cast<double>(v);
+  if (!values_ns.empty()) t.mean_ms = sum * 1e-6 / static_cast<double>(values_ns.size());
+  return t;
 }
 
 double peak_rss_mb() {
@@ -157,7 +150,7 @@ nlohmann::json compute_bench(const BenchModel& bm, const BenchArgs& a, std::stri
   naive.warm_up();
   const int warm = spec.window_tokens;  // the window fills first; steady state is what a session sees
   const auto steps = synthetic_steps(warm + a.steps);
-  std::vector<double> inc_ms, naive_ms;
+  std::vector<int64_t> inc_ns, naive_ns;  // per frame: one step's time / 4
   double max_diff_m = 0.0;
   for (size_t i = 0; i < steps.size(); ++i) {
     // Interleaved, so that both see the same machine state.
@@ -167,8 +160,8 @@ nlohmann::json compute_bench(const BenchModel& bm, const BenchArgs& a, std::stri
     const auto pn = naive.push_step(steps[i]);
     const auto t2 = std::chrono::steady_clock::now();
     if (static_cast<int>(i) >= warm) {
-      inc_ms.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count() / 4.0);
-      naive_ms.push_back(std::chrono::duration<double, std::milli>(t2 - t1).count() / 4.0);
+      inc_ns.push_back(std::chrono::duration_cast<std::chrono::nanoseconds>(t1 - t0).count() / 4);
+      naive_ns.push_back(std::chrono::duration_cast<std::chrono::nanoseconds>(t2 - t1).count() / 4);
       continue;
     }
     // While the window grows both align their inputs to frame 0, so the local pose (root-relative joints,
@@ -182,17 +175,18 @@ nlohmann::json compute_bench(const BenchModel& bm, const BenchArgs& a, std::stri
       }
     }
   }
-  const auto pi = percentiles(inc_ms), pn = percentiles(naive_ms);
+  const auto ti = timing(inc_ns), tn = timing(naive_ns);
+  const auto &pi = ti.pct, &pn = tn.pct;
   nlohmann::json j;
-  j["compute_ms_per_frame_mean"] = pi.mean;
-  j["compute_ms_per_frame_p50"] = pi.p50;
-  j["compute_ms_per_frame_p99"] = pi.p99;
-  j["compute_ms_per_frame_max"] = pi.max;
-  j["naive_compute_ms_per_frame_mean"] = pn.mean;
-  j["naive_compute_ms_per_frame_p50"] = pn.p50;
-  j["naive_compute_ms_per_frame_p99"] = pn.p99;
-  j["speedup_vs_naive"] = pi.p50 > 0 ? pn.p50 / pi.p50 : 0.0;
-  j["timed_token_steps"] = pi.n;
+  j["compute_ms_per_frame_mean"] = ti.mean_ms;
+  j["compute_ms_per_frame_p50"] = pi.p50_ms;
+  j["compute_ms_per_frame_p99"] = pi.p99_ms;
+  j["compute_ms_per_frame_max"] = pi.max_ms;
+  j["naive_compute_ms_per_frame_mean"] = tn.mean_ms;
+  j["naive_compute_ms_per_frame_p50"] = pn.p50_ms;
+  j["naive_compute_ms_per_frame_p99"] = pn.p99_ms;
+  j["speedup_vs_naive"] = pi.p50_ms > 0 ? static_cast<double>(pn.p50_ms / pi.p50_ms) : 0.0;
+  j["timed_token_steps"] = pi.count;
   j["incremental_vs_naive_local_joint_diff_m_while_window_grows"] = max_diff_m;
   j["decoder_context_codes"] = model->vqvae->config().decoder_context_codes();
   j["window_tokens"] = spec.window_tokens;
@@ -203,7 +197,8 @@ nlohmann::json compute_bench(const BenchModel& bm, const BenchArgs& a, std::stri
       "  incremental  mean {:.3f}  p50 {:.3f}  p99 {:.3f}  max {:.3f} ms\n"
       "  naive        mean {:.3f}  p50 {:.3f}  p99 {:.3f}  max {:.3f} ms   (whole window decoded)\n"
       "  speedup {:.2f}x; local pose incremental vs naive while the window grows: max difference {:.2e} m\n",
-      pi.n, spec.window_tokens, a.threads, pi.mean, pi.p50, pi.p99, pi.max, pn.mean, pn.p50, pn.p99, pn.max,
+      pi.count, spec.window_tokens, a.threads, ti.mean_ms, pi.p50_ms, pi.p99_ms, pi.max_ms, tn.mean_ms, pn.p50_ms,
+      pn.p99_ms, pn.max_ms,
       j["speedup_vs_naive"].get<double>(), max_diff_m);
   return j;
 }
@@ -230,7 +225,7 @@ nlohmann::json live_bench(const BenchModel& bm, const BenchArgs& a, std::string&
   sub.connect(rt->pub_endpoint());
   runtime::RunResult result;
   std::thread runner([&] { result = rt->run(a.live_s); });
-  std::vector<double> lat_ms;
+  std::vector<int64_t> lat_ns;
   uint64_t poses = 0, gaps = 0, last_seq = 0;
   try {
     const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(a.live_s + 2.0);
@@ -246,7 +241,7 @@ nlohmann::json live_bench(const BenchModel& bm, const BenchArgs& a, std::string&
       if (poses > 0 && p.seq() != last_seq + 1) ++gaps;
       last_seq = p.seq();
       ++poses;
-      lat_ms.push_back(static_cast<double>(p.publish_t_ns() - p.t_ns()) * 1e-6);
+      lat_ns.push_back(p.publish_t_ns() - p.t_ns());
     }
   } catch (...) {
     rt->request_stop("bench: subscriber failed");
@@ -256,11 +251,11 @@ nlohmann::json live_bench(const BenchModel& bm, const BenchArgs& a, std::string&
   runner.join();
   if (result.exit_code != 0) throw std::runtime_error("bench: the live daemon failed (" + result.reason + ")");
   rt.reset();
-  const auto pl = percentiles(lat_ms);
+  const auto pl = runtime::summarize_latency(lat_ns, lat_ns.size());
   nlohmann::json j;
-  j["publish_latency_ms_p50"] = pl.p50;
-  j["publish_latency_ms_p99"] = pl.p99;
-  j["publish_latency_ms_max"] = pl.max;
+  j["publish_latency_ms_p50"] = pl.p50_ms;
+  j["publish_latency_ms_p99"] = pl.p99_ms;
+  j["publish_latency_ms_max"] = pl.max_ms;
   j["live_seconds"] = a.live_s;
   j["live_poses"] = poses;
   j["live_pose_rate_hz"] = a.live_s > 0 ? static_cast<double>(poses) / a.live_s : 0.0;
@@ -269,7 +264,7 @@ nlohmann::json live_bench(const BenchModel& bm, const BenchArgs& a, std::string&
       "live daemon, sim wearer (5 IMUs, 60 Hz, real time) for {:.0f} s: {} poses ({} seq gaps)\n"
       "  publish latency (newest sample of the token -> pose published) p50 {:.2f}  p99 {:.2f}  max {:.2f} ms\n"
       "  (poses start after the 1 s calibration hold; the 4 poses of a token share its newest sample)\n",
-      a.live_s, poses, gaps, pl.p50, pl.p99, pl.max);
+      a.live_s, poses, gaps, pl.p50_ms, pl.p99_ms, pl.max_ms);
   return j;
 }
 

@@ -235,20 +235,34 @@ std::string to_string(CodeDecoding d) {
   return "?";
 }
 
+namespace {
+// The encoder over the whole window, then the decoder over all codes (tail_frames == 0) or only the codes
+// the last tail_frames frames depend on (VqvaeConfig::decoder_context_codes). -> normalised features.
+at::Tensor encoder_features(CaptureModel& m, const at::Tensor& imu, const at::Tensor& active, CodeDecoding decoding,
+                            const at::Tensor& text, const at::Tensor& image, int64_t tail_frames) {
+  if (!m.encoder || !m.vqvae) throw std::logic_error("predict_features: encoder model not loaded");
+  const bool enc_training = m.encoder->is_training(), vq_training = m.vqvae->is_training();
+  m.encoder->eval();
+  m.vqvae->eval();
+  auto logits = m.encoder->forward(build_imu_tokens(imu, active), text, image);  // [B, P, T', K]
+  if (tail_frames > 0) {
+    const auto& vc = m.vqvae->config();
+    const int64_t fpc = vc.frames_per_code();
+    const int64_t need = (tail_frames + fpc - 1) / fpc + vc.decoder_context_codes();
+    const int64_t have = logits.size(2);
+    if (need < have) logits = logits.narrow(2, have - need, need);
+  }
+  auto out = m.vqvae->decode_latents(latents_from_logits(m, logits, decoding));
+  m.encoder->train(enc_training);
+  m.vqvae->train(vq_training);
+  return tail_frames > 0 ? out.narrow(1, out.size(1) - tail_frames, tail_frames) : out;
+}
+}  // namespace
+
 at::Tensor predict_features(CaptureModel& m, const at::Tensor& imu, const at::Tensor& active, CodeDecoding decoding,
                             const at::Tensor& text, const at::Tensor& image) {
   torch::NoGradGuard ng;
-  if (m.kind == CaptureKind::kEncoder) {
-    if (!m.encoder || !m.vqvae) throw std::logic_error("predict_features: encoder model not loaded");
-    const bool enc_training = m.encoder->is_training(), vq_training = m.vqvae->is_training();
-    m.encoder->eval();
-    m.vqvae->eval();
-    const auto logits = m.encoder->forward(build_imu_tokens(imu, active), text, image);
-    auto out = m.vqvae->decode_latents(latents_from_logits(m, logits, decoding));
-    m.encoder->train(enc_training);
-    m.vqvae->train(vq_training);
-    return out;
-  }
+  if (m.kind == CaptureKind::kEncoder) return encoder_features(m, imu, active, decoding, text, image, 0);
   if (!m.baseline) throw std::logic_error("predict_features: baseline model not loaded");
   const bool training = m.baseline->is_training();
   m.baseline->eval();
@@ -263,23 +277,10 @@ at::Tensor predict_features_tail(CaptureModel& m, const at::Tensor& imu, const a
   if (m.kind != CaptureKind::kEncoder || !m.encoder || !m.vqvae) {
     throw std::logic_error("predict_features_tail: needs a loaded encoder model");
   }
-  const int64_t frames = imu.size(1);
-  if (tail_frames <= 0 || tail_frames > frames) {
+  if (tail_frames <= 0 || tail_frames > imu.size(1)) {
     throw std::invalid_argument("predict_features_tail: tail_frames must be in [1, frames]");
   }
-  const bool enc_training = m.encoder->is_training(), vq_training = m.vqvae->is_training();
-  m.encoder->eval();
-  m.vqvae->eval();
-  const auto logits = m.encoder->forward(build_imu_tokens(imu, active), at::Tensor(), at::Tensor());
-  const auto& vc = m.vqvae->config();
-  const int64_t fpc = vc.frames_per_code();
-  const int64_t need = (tail_frames + fpc - 1) / fpc + vc.decoder_context_codes();
-  const int64_t have = logits.size(2);
-  const auto tail_logits = need < have ? logits.narrow(2, have - need, need) : logits;  // [B, P, T', K]
-  auto out = m.vqvae->decode_latents(latents_from_logits(m, tail_logits, decoding));
-  m.encoder->train(enc_training);
-  m.vqvae->train(vq_training);
-  return out.narrow(1, out.size(1) - tail_frames, tail_frames);
+  return encoder_features(m, imu, active, decoding, at::Tensor(), at::Tensor(), tail_frames);
 }
 
 }  // namespace ego4o::capture
