@@ -131,6 +131,9 @@ EncoderConfig read_encoder_config(core::ConfigReader& r, const EncoderConfig& ba
   }
   r.get("lambda", c.lambda);
   r.check(c.lambda >= 0, "lambda", "must be >= 0");
+  r.get("recon_latents", c.recon_latents);
+  r.check(c.recon_latents == "gumbel" || c.recon_latents == "expected", "recon_latents",
+          "must be 'gumbel' or 'expected', got '" + c.recon_latents + "'");
   c.train = read_train(r.child("train"), c.train);
   r.finish();
   return c;
@@ -167,6 +170,7 @@ std::string encoder_config_to_yaml(const EncoderConfig& c) {
   e << YAML::Key << "gumbel_tau" << YAML::Value << c.gumbel_tau;
   e << YAML::Key << "loss" << YAML::Value << to_string(c.loss);
   e << YAML::Key << "lambda" << YAML::Value << c.lambda;
+  e << YAML::Key << "recon_latents" << YAML::Value << c.recon_latents;
   emit_train(e, c.train);
   e << YAML::EndMap;
   return std::string(e.c_str()) + "\n";
@@ -195,6 +199,7 @@ void encoder_config_to_json(const EncoderConfig& c, nlohmann::json& j) {
        {"gumbel_tau", c.gumbel_tau},
        {"loss", to_string(c.loss)},
        {"lambda", c.lambda},
+       {"recon_latents", c.recon_latents},
        {"train", train_json(c.train)}};
 }
 

@@ -52,6 +52,9 @@ struct EncoderConfig {
   double gumbel_tau = 1.0;    // training: hard Gumbel-softmax, straight-through into the frozen decoder
   EncoderLoss loss = EncoderLoss::kCode;
   double lambda = 1.0;        // weight of the reconstruction term
+  // How the reconstruction term turns logits into decoder latents: "gumbel" (hard Gumbel-softmax, straight-through;
+  // the paper and the code) or "expected" (the softmax-weighted codebook mean, the daemon's decoding at run time).
+  std::string recon_latents = "gumbel";
   CaptureTrainSettings train;
 };
 

@@ -240,6 +240,7 @@ json val_json(const CaptureValMetrics& v, bool encoder) {
   if (encoder) {
     j["ce"] = v.ce;
     j["code_accuracy"] = v.code_accuracy;
+    j["mpjpe_expected_mm"] = v.mpjpe_expected_mm;
   }
   return j;
 }
@@ -289,9 +290,10 @@ void run_loop(const CaptureTrainSettings& tc, TrainHooks& hooks, int64_t n_train
     h["epoch"] = static_cast<double>(step) / epoch_steps;
     res.history.push_back(h);
     if (hooks.kind == "encoder") {
-      log.info("val step {} epoch {:.1f}: ce {:.4f} acc {:.2f}% feature mse {:.4f} mpjpe {:.2f} mm ({} windows, {:.1f} s)",
+      log.info("val step {} epoch {:.1f}: ce {:.4f} acc {:.2f}% feature mse {:.4f} mpjpe {:.2f} mm argmax, {:.2f} mm "
+               "expected ({} windows, {:.1f} s)",
                step, static_cast<double>(step) / epoch_steps, res.val.ce, 100.0 * res.val.code_accuracy,
-               res.val.feature_mse, res.val.mpjpe_mm, res.val.windows, dt);
+               res.val.feature_mse, res.val.mpjpe_mm, res.val.mpjpe_expected_mm, res.val.windows, dt);
     } else {
       log.info("val step {} epoch {:.1f}: feature mse {:.4f} mpjpe {:.2f} mm ({} windows, {:.1f} s)", step,
                static_cast<double>(step) / epoch_steps, res.val.feature_mse, res.val.mpjpe_mm, res.val.windows, dt);
@@ -444,9 +446,9 @@ CaptureTrainResult train_encoder(const EncoderConfig& cfg, const model::LoadedVq
   auto enc = MultiModalEncoder(cfg, k);
   const bool paper_loss = cfg.loss == EncoderLoss::kPaper;
   log->info("encoder '{}': {} parameters (d {} x {} layers, width2 {} x {} layers, K {}, slot embedding {}); loss {} "
-            "lambda {}; VQ-VAE {} ({}); inputs {}",
+            "lambda {} through {} latents; VQ-VAE {} ({}); inputs {}",
             cfg.name, enc->parameter_count(), cfg.d_model, cfg.layers1, cfg.width2, cfg.layers2, k,
-            cfg.slot_embedding ? "on" : "off", to_string(cfg.loss), cfg.lambda, vq.dir, vqvae.kind(),
+            cfg.slot_embedding ? "on" : "off", to_string(cfg.loss), cfg.lambda, cfg.recon_latents, vq.dir, vqvae.kind(),
             noisy ? "imu_noisy" : "imu");
 
   TrainHooks hooks;
@@ -465,7 +467,9 @@ CaptureTrainResult train_encoder(const EncoderConfig& cfg, const model::LoadedVq
     r.loss = ce;
     r.terms.emplace_back("ce", ce.item<double>());
     if (cfg.lambda > 0) {
-      const auto latents = codes_to_latents(gumbel_softmax_hard(logits, cfg.gumbel_tau), vqvae);
+      const auto weights = cfg.recon_latents == "expected" ? torch::softmax(logits, -1)
+                                                           : gumbel_softmax_hard(logits, cfg.gumbel_tau);
+      const auto latents = codes_to_latents(weights, vqvae);
       const auto decoded = vqvae.decode_latents(latents);  // [B, T, 263] normalised
       at::Tensor recon;
       if (paper_loss) {
@@ -488,7 +492,7 @@ CaptureTrainResult train_encoder(const EncoderConfig& cfg, const model::LoadedVq
     torch::NoGradGuard ng;
     enc->eval();
     const int64_t n = tc.val_max_windows > 0 ? std::min<int64_t>(tc.val_max_windows, va.windows()) : va.windows();
-    double ce = 0, acc = 0, mse = 0, mpjpe = 0;
+    double ce = 0, acc = 0, mse = 0, mpjpe = 0, mpjpe_expected = 0;
     int64_t frames = 0;
     for (int64_t s = 0; s < n; s += 64) {
       const int64_t b = std::min<int64_t>(64, n - s);
@@ -504,12 +508,16 @@ CaptureTrainResult train_encoder(const EncoderConfig& cfg, const model::LoadedVq
       const auto e = model::mpjpe_per_frame_m(joints, va.joints.narrow(0, s, b));
       mpjpe += e.sum().item<double>();
       frames += e.numel();
+      const auto soft = vqvae.decode_latents(codes_to_latents(torch::softmax(logits, -1), vqvae));
+      const auto soft_joints = model::recover_from_ric(model::denormalise_features(soft, mean, stdv));
+      mpjpe_expected += model::mpjpe_per_frame_m(soft_joints, va.joints.narrow(0, s, b)).sum().item<double>();
     }
     m.windows = n;
     m.ce = ce / n;
     m.code_accuracy = acc / n;
     m.feature_mse = mse / n;
     m.mpjpe_mm = 1000.0 * mpjpe / std::max<int64_t>(frames, 1);
+    m.mpjpe_expected_mm = 1000.0 * mpjpe_expected / std::max<int64_t>(frames, 1);
     return m;
   };
 

@@ -34,6 +34,7 @@ struct CaptureValMetrics {
   double code_accuracy = 0;  // encoder: argmax == GT code, over parts x steps
   double feature_mse = 0;    // normalised features of the prediction (argmax-decoded) vs GT
   double mpjpe_mm = 0;       // root-relative, 22 joints, recover_from_ric(prediction) vs the dataset's GT joints
+  double mpjpe_expected_mm = 0;  // encoder: the same with the softmax-weighted codebook mean (the daemon's decoding)
   int64_t windows = 0;
 };
 
