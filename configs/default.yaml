@@ -8,7 +8,7 @@ model:
                            # rebuilds it) | kinematic: no model (rest pose, each sensor's bone follows its
                            # calibrated orientation; tests and fallback)
   dir: models/default      # a model directory (model.json, weights, normalisation statistics)
-  threads: 2               # torch intra-op threads
+  threads: 1               # torch intra-op threads: 1 measured fastest on 2 cores (docs/PERFORMANCE.md)
   incremental: true        # decode only what the newest frames depend on (false: the whole window per token)
   decoding: expected       # encoder logits -> decoder: expected (softmax-weighted codebook mean; measured closer
                            # with the shipped model, docs/RESULTS.md) | argmax (the paper)

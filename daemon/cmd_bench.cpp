@@ -40,7 +40,7 @@ namespace fs = std::filesystem;
 struct BenchArgs {
   std::string preset = "cpu";
   std::string model;
-  int threads = 2;
+  int threads = 1;  // 1 measured faster than 2 for both presets on this 2-core machine (docs/PERFORMANCE.md)
   int steps = 150;
   double live_s = 12.0;
   std::string json;  // "-" = stdout

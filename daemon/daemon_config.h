@@ -16,7 +16,7 @@ struct DriverEntry {
 
 struct ModelSection {
   std::string dir = "models/default";
-  int threads = 2;  // torch intra-op threads; the machine has 2 cores
+  int threads = 1;  // torch intra-op threads: 1 measured faster than 2 on the 2-core machine (docs/PERFORMANCE.md)
   // Which PoseEstimator the daemon runs (daemon/runtime/estimators.h's table): "capture" (the
   // trained model in `dir`, libtorch) or "kinematic" (no model: rest pose, sensor bones follow the IMUs).
   // configs/default.yaml names "capture" (the shipped model); a config that names none gets the model-free one.

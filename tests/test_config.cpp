@@ -15,7 +15,7 @@ TEST_CASE("the shipped default config loads", "[config]") {
 
 TEST_CASE("defaults apply to an empty config", "[config]") {
   const auto c = daemon::parse_daemon_config("{}");
-  CHECK(c.model.threads == 2);
+  CHECK(c.model.threads == 1);
   CHECK(c.stream.model_rate_hz == 30.0);
   CHECK(c.publish.control_endpoint == "tcp://127.0.0.1:5556");
 }

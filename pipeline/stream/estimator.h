@@ -32,7 +32,7 @@ struct PoseFrame {
 struct EstimatorSpec {
   std::string kind;        // "kinematic", "capture", ... (model.kind)
   std::string model_dir;   // model.dir (ignored by estimators that need no weights)
-  int threads = 2;         // model.threads (intra-op threads)
+  int threads = 1;         // model.threads (intra-op threads; 1 measured fastest on 2 cores, docs/PERFORMANCE.md)
   int frame_rate_hz = 30;  // stream.model_rate_hz
   int window_tokens = 37;  // stream.window_tokens
   // model.incremental: per new token decode only what the newest frames depend on and continue the
