@@ -67,6 +67,9 @@ void add_dataset_command(CLI::App& app, int& rc) {
   build->add_option("--val-stride", args->o.val_stride, "Frames between evaluation windows (0 = window)");
   build->add_option("--noise", args->noise, "Also write noise-augmented IMUs")->check(CLI::IsMember({"on", "off"}));
   build->add_option("--mirror", args->mirror, "Add mirrored training clips")->check(CLI::IsMember({"on", "off"}));
+  build->add_option("--speeds", args->o.speeds, "Playback speeds of training copies, e.g. 0.8,1,1.25 (1 = as recorded)")
+      ->delimiter(',')
+      ->check(CLI::Range(0.25, 4.0));
   build->add_option("--split-by", args->split_by, "Hold out whole subjects or files")
       ->check(CLI::IsMember({"subject", "file"}));
   build->add_option("--val-subjects", args->val_subjects, "Held-out subjects (default: the data README's set)");

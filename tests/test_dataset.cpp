@@ -272,3 +272,72 @@ TEST_CASE("a failing clip is reported and skipped, the build goes on", "[dataset
   for (const auto& n : sum.notes) named |= n.find("64_02.amc:12: bad number") != std::string::npos;
   CHECK(named);
 }
+
+TEST_CASE("speed copies replay training clips slower or faster; evaluation clips stay as recorded", "[dataset]") {
+  const auto dir = test::temp_dir("speed_src");
+  touch(dir / "cmu/64/64.asf");
+  touch(dir / "cmu/64/64_01.amc");
+  touch(dir / "cmu/07/07.asf");
+  touch(dir / "cmu/07/07_01.amc");
+  auto loader = [](const dataset::SourceFile&) {
+    dataset::LoadedClip c;
+    c.motion = synthetic_motion(960, 120.0, 0.4);  // 8 s -> 240 frames at 30 fps
+    c.description = "walk";
+    return c;
+  };
+  auto options = [&](const std::filesystem::path& out, std::vector<double> speeds) {
+    auto o = small_options(out, {dir.string()});
+    o.mirror = false;
+    o.noise = false;
+    o.speeds = std::move(speeds);
+    return o;
+  };
+  const auto out1 = test::temp_dir("speed_out1");
+  const auto out2 = test::temp_dir("speed_out2");
+  dataset::build_dataset(options(out1, {1.0}), loader);
+  dataset::build_dataset(options(out2, {1.0, 0.5}), loader);
+  const auto plain = dataset::load_dataset(out1.string());
+  const auto d = dataset::load_dataset(out2.string());
+  // Speed 1: 240 frames, 5 windows of 150 every 20. Speed 0.5: the same motion over 16 s, 480 frames, 17 windows.
+  REQUIRE(plain.train.windows == 5);
+  REQUIRE(d.train.windows == 5 + 17);
+  CHECK(d.val.windows == plain.val.windows);  // never augmented
+  for (double s : d.val.speed) CHECK(s == 1.0);
+  int slow = 0;
+  for (double s : d.train.speed) slow += s == 0.5;
+  CHECK(slow == 17);
+  // The as-recorded copies are bit-identical to a build without speed copies.
+  const size_t n1 = plain.train.features.size();
+  CHECK(std::equal(plain.train.features.begin(), plain.train.features.end(), d.train.features.begin()));
+  CHECK(std::equal(plain.train.imu.begin(), plain.train.imu.end(), d.train.imu.begin()));
+  // Half the speed: window w of the slow copy starting at frame 2k shows the pose the recorded one shows at k,
+  // and the free accelerations are a quarter (second derivative in time).
+  auto window_of = [&](const dataset::Dataset& ds, double speed, int start) -> int64_t {
+    for (int64_t w = 0; w < ds.train.windows; ++w)
+      if (ds.train.speed[w] == speed && ds.train.start[w] == start) return w;
+    return -1;
+  };
+  const int64_t w1 = window_of(d, 1.0, 0), w05 = window_of(d, 0.5, 0);
+  REQUIRE(w1 >= 0);
+  REQUIRE(w05 >= 0);
+  const float* J1 = d.train.window_joints(w1);
+  const float* J05 = d.train.window_joints(w05);
+  double pose_err = 0;
+  for (int t = 0; t < 70; ++t)
+    for (int k = 0; k < 22 * 3; ++k) pose_err = std::max<double>(pose_err, std::abs(J1[t * 66 + k] - J05[2 * t * 66 + k]));
+  CHECK(pose_err < 0.01);
+  double a1 = 0, a05 = 0;
+  const float* I1 = d.train.window_imu(w1, false);
+  const float* I05 = d.train.window_imu(w05, false);
+  for (int t = 0; t < 70; ++t)
+    for (int l = 0; l < dataset::kImuLocations; ++l)
+      for (int i = 0; i < 3; ++i) {
+        a1 += std::pow(I1[(t * dataset::kImuLocations + l) * dataset::kImuValues + i], 2);
+        a05 += std::pow(I05[(2 * t * dataset::kImuLocations + l) * dataset::kImuValues + i], 2);
+      }
+  CHECK(std::sqrt(a05 / a1) == Approx(0.25).margin(0.03));
+  CHECK(n1 < d.train.features.size());
+
+  auto bad = options(test::temp_dir("speed_bad"), {});
+  CHECK_THROWS_WITH(dataset::build_dataset(bad, loader), Catch::Contains("--speeds"));
+}

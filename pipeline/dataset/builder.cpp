@@ -47,6 +47,7 @@ struct Window {
   std::vector<float> features, joints, imu, imu_noisy;
   int start = 0;
   bool mirrored = false;
+  double speed = 1.0;
 };
 
 struct ClipResult {
@@ -78,7 +79,7 @@ void pack_imu(const imu::ImuTracks& tracks, const features::CanonicalTransform& 
 }
 
 void cut_windows(const core::SmplMotion& m30, const imu::ImuTracks& clean30, const imu::ImuTracks* noisy30,
-                 int window, int stride, bool mirrored, const features::FeatureExtractor& extractor,
+                 int window, int stride, bool mirrored, double speed, const features::FeatureExtractor& extractor,
                  std::vector<Window>& out) {
   const int total = std::min(m30.frames(), clean30.frames);
   const int rows = ((window - 1) / kFeatureRowsMultiple) * kFeatureRowsMultiple;
@@ -90,6 +91,7 @@ void cut_windows(const core::SmplMotion& m30, const imu::ImuTracks& clean30, con
     Window win;
     win.start = s;
     win.mirrored = mirrored;
+    win.speed = speed;
     win.features.assign(ex.features.data.begin(), ex.features.data.begin() + static_cast<long>(rows) * kFeatureDim);
     win.joints.resize(static_cast<size_t>(rows) * kJoints * 3);
     for (int t = 0; t < rows; ++t)
@@ -122,22 +124,32 @@ ClipResult process_clip(const SourceFile& file, size_t index, const BuildOptions
     const bool train = file.split == "train";
     const int stride = train ? o.stride : (o.val_stride > 0 ? o.val_stride : o.window);
     const int variants = (train && o.mirror) ? 2 : 1;
-    for (int v = 0; v < variants; ++v) {
-      const core::SmplMotion m = v == 0 ? clip.motion : mirror_motion(clip.motion);
-      // Accelerations at the source rate, before resampling (imu-synthesis.md §2).
-      const imu::ImuTracks clean = imu::synthesize(m);
-      const core::SmplMotion m30 = mocap::resample(m, o.fps);
-      const imu::ImuTracks clean30 = imu::resample(clean, o.fps);
-      std::optional<imu::ImuTracks> noisy30;
-      if (o.noise) {
-        // As a live sample travels: the device samples at its own rate, its noise is defined there,
-        // and the pipeline resamples to the model rate (docs/DATA.md "IMU noise model").
-        imu::ImuTracks noisy = imu::resample(clean, o.device_rate_hz);
-        imu::apply_noise(noisy, o.noise_config, mix_seed(o.seed, index * 2 + v));
-        noisy30 = imu::resample(noisy, o.fps);
+    const std::vector<double> speeds = train ? o.speeds : std::vector<double>{1.0};
+    for (size_t si = 0; si < speeds.size(); ++si) {
+      for (int v = 0; v < variants; ++v) {
+        core::SmplMotion m = v == 0 ? clip.motion : mirror_motion(clip.motion);
+        // Replaying the same samples at speed s is declaring the source rate s times higher; everything
+        // downstream (IMU synthesis, resampling) then sees the faster motion.
+        m.fps *= speeds[si];
+        // Accelerations at the source rate, before resampling (imu-synthesis.md §2).
+        const imu::ImuTracks clean = imu::synthesize(m);
+        const core::SmplMotion m30 = mocap::resample(m, o.fps);
+        const imu::ImuTracks clean30 = imu::resample(clean, o.fps);
+        std::optional<imu::ImuTracks> noisy30;
+        if (o.noise) {
+          // As a live sample travels: the device samples at its own rate, its noise is defined there,
+          // and the pipeline resamples to the model rate (docs/DATA.md "IMU noise model").
+          imu::ImuTracks noisy = imu::resample(clean, o.device_rate_hz);
+          // The as-recorded copy keeps the seed of a build without speed copies, so adding copies changes no
+          // existing window.
+          const uint64_t seed = mix_seed(o.seed, index * 2 + v);
+          imu::apply_noise(noisy, o.noise_config, speeds[si] == 1.0 ? seed : mix_seed(seed, si + 1));
+          noisy30 = imu::resample(noisy, o.fps);
+        }
+        if (v == 0 && (si == 0 || speeds[si] == 1.0)) r.frames = m30.frames();  // as recorded, where built
+        cut_windows(m30, clean30, noisy30 ? &*noisy30 : nullptr, o.window, stride, v == 1, speeds[si], extractor,
+                    r.windows);
       }
-      if (v == 0) r.frames = m30.frames();
-      cut_windows(m30, clean30, noisy30 ? &*noisy30 : nullptr, o.window, stride, v == 1, extractor, r.windows);
     }
     r.ok = true;
   } catch (const std::exception& e) {
@@ -168,6 +180,7 @@ class SplitWriter {
     subject_.push_back(subject);
     start_.push_back(w.start);
     mirrored_.push_back(w.mirrored);
+    speed_.push_back(w.speed);
   }
   long windows() const { return static_cast<long>(clip_.size()); }
   void close() {
@@ -176,7 +189,7 @@ class SplitWriter {
     imu_.close();
     if (noisy_) imu_noisy_.close();
     json j = {{"clip", clip_}, {"description", description_}, {"subject", subject_}, {"start", start_},
-              {"mirrored", mirrored_}};
+              {"mirrored", mirrored_}, {"speed", speed_}};
     std::ofstream(dir_ / "windows.json") << j.dump() << "\n";
   }
 
@@ -191,6 +204,7 @@ class SplitWriter {
   std::vector<int> clip_, description_, start_;
   std::vector<std::string> subject_;
   std::vector<bool> mirrored_;
+  std::vector<double> speed_;
 };
 
 json split_entry(const SplitWriter& w, int frames, bool noisy) {
@@ -231,6 +245,10 @@ BuildSummary build_dataset(const BuildOptions& o, const ClipLoader& loader, cons
   if (o.window < 9) throw std::invalid_argument("--window must be at least 9 frames");
   if (o.stride < 1) throw std::invalid_argument("--stride must be >= 1");
   if (!(o.fps > 0)) throw std::invalid_argument("--fps must be > 0");
+  if (o.speeds.empty()) throw std::invalid_argument("--speeds needs at least one value (1 = no augmentation)");
+  for (double sp : o.speeds) {
+    if (!(sp >= 0.25 && sp <= 4.0)) throw std::invalid_argument("--speeds: each value must be in [0.25, 4]");
+  }
   BuildSummary sum;
   std::vector<SourceFile> files = discover_sources(o.inputs, &sum.notes);
   if (files.empty()) throw std::runtime_error("no motion files (.amc, .bvh, exp-map .txt) under the inputs");
@@ -321,6 +339,7 @@ BuildSummary build_dataset(const BuildOptions& o, const ClipLoader& loader, cons
       {"imu_layout", "per location H, LW, RW, LP, RP: free acceleration world m/s^2 (3), R_world_sensor row-major (9); "
                      "absent = zeros"},
       {"mirror", o.mirror},
+      {"speeds", o.speeds},
       {"device_rate_hz", o.device_rate_hz},
       {"noise", noise_json(o.noise ? o.noise_config : imu::NoiseConfig::off())},
       {"seed", o.seed},

@@ -21,6 +21,10 @@ struct BuildOptions {
   double device_rate_hz = 60.0;  // the simulated sensors' sample rate, where the noise model applies
   bool noise = true;      // also write noise-augmented IMUs (imu_noisy.f32); clean IMUs are always written
   bool mirror = true;     // add mirrored copies of training clips (never of evaluation clips)
+  // Playback-speed copies of training clips (never of evaluation clips): the motion is replayed s times faster
+  // (s < 1: slower) and its IMUs are synthesised from the replayed motion, so accelerations scale with s^2.
+  // {1.0} = no augmentation. Each copy is also mirrored when `mirror` is on.
+  std::vector<double> speeds = {1.0};
   SplitOptions split;
   uint64_t seed = 0;
   int threads = 2;

@@ -54,6 +54,8 @@ void load_split(const fs::path& dir, const std::string& name, const json& m, Spl
   s.subject = w.at("subject").get<std::vector<std::string>>();
   s.start = w.at("start").get<std::vector<int>>();
   s.mirrored = w.at("mirrored").get<std::vector<bool>>();
+  // Datasets built before speed copies existed have no "speed": every window is as recorded.
+  s.speed = w.contains("speed") ? w.at("speed").get<std::vector<double>>() : std::vector<double>(s.mirrored.size(), 1.0);
   if (static_cast<int64_t>(s.clip_id.size()) != s.windows) {
     throw std::runtime_error((dir / name / "windows.json").string() + ": window count differs from the manifest");
   }

@@ -19,7 +19,7 @@ constexpr int kImuValues = 12;  // acc_world_mps2 (3, free acceleration) + R_wor
 //   <split>/imu.f32       windows x frames x 5 x 12 per location: acc (3) then R row-major (9);
 //                         an absent sample is all zeros (conventions.md "Missing sensors")
 //   <split>/imu_noisy.f32 same layout, through the noise model (only when built with noise on)
-//   <split>/windows.json  per window: clip index, start frame, description id, mirrored flag
+//   <split>/windows.json  per window: clip index, start frame, description id, mirrored flag, playback speed
 // Frame t of features, joints and imu is the same instant (features row t uses frames t, t+1).
 struct Split {
   int64_t windows = 0;
@@ -33,6 +33,7 @@ struct Split {
   std::vector<std::string> subject;  // per window
   std::vector<int> start;            // per window, first frame in the clip at the dataset fps
   std::vector<bool> mirrored;        // per window
+  std::vector<double> speed;         // per window: playback speed of a training copy (1 = as recorded)
 
   const float* window_features(int64_t w) const { return features.data() + w * frames * kFeatureDim; }
   const float* window_joints(int64_t w) const { return joints.data() + w * frames * kJoints * 3; }
