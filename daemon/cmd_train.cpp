@@ -21,6 +21,7 @@ namespace {
 
 struct TrainArgs {
   std::string config, data, out, vqvae;
+  std::string init;  // vqvae: warm-start weights
   bool resume = false;
   int stop_at_step = 0;
   int threads = 0;
@@ -32,7 +33,13 @@ int run_train_vqvae(const TrainArgs& a) {
   const dataset::Dataset d = dataset::load_dataset(a.data);
   std::cout << "dataset " << a.data << ": " << d.train.windows << " train, " << d.val.windows << " val windows of "
             << d.train.frames << " frames\n";
-  const auto [mean, std] = stats_tensors(d);
+  auto [mean, std] = stats_tensors(d);
+  if (!a.init.empty()) {
+    // A warm start keeps the normalisation its weights were trained with.
+    const model::LoadedVqvae init = model::load_vqvae(a.init);
+    mean = init.mean;
+    std = init.std;
+  }
   const at::Tensor train = normalized_features(d.train, mean, std);
   const at::Tensor val = normalized_features(d.val, mean, std);
   model::VqvaeTrainOptions opt;
@@ -41,6 +48,7 @@ int run_train_vqvae(const TrainArgs& a) {
   opt.dataset_manifest_sha256 = d.manifest_sha256;
   opt.dataset_dir = a.data;
   opt.stop_at_step = a.stop_at_step;
+  opt.init_dir = a.init;
   const auto r = model::train_vqvae(cfg, train, val, mean, std, opt);
   std::cout << (r.finished ? "finished" : "stopped") << " at step " << r.step << " (" << r.steps_per_s
             << " steps/s); val recon MSE " << r.val.recon_mse << ", MPJPE " << r.val.mpjpe_mm << " mm\n";
@@ -86,6 +94,8 @@ void add_train_command(CLI::App& app, int& rc) {
   vq->add_flag("--resume", args->resume, "Continue from MODEL_DIR/checkpoint");
   vq->add_option("--stop-at-step", args->stop_at_step, "Checkpoint and stop at this step (resume later)");
   vq->add_option("--threads", args->threads, "Torch intra-op threads (default: the config's)");
+  vq->add_option("--init", args->init, "Start from this trained model's weights and normalisation (same architecture)")
+      ->check(CLI::ExistingDirectory);
   vq->callback([args, &rc] { rc = run_train_vqvae(*args); });
 
   auto* enc = train->add_subcommand("encoder", "Train the multi-modal encoder against a frozen VQ-VAE");

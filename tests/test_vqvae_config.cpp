@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 
 #include "pipeline/core/config.h"
+#include "pipeline/model/lr_schedule.h"
 #include "pipeline/model/vqvae_config.h"
 #include "pipeline/model/vqvae_parts.h"
 #include "test_support.h"
@@ -94,6 +95,8 @@ TEST_CASE("VQ-VAE config survives a YAML round trip", "[vqvae][config]") {
   c.train.seed = 9876543210123ull;
   c.mode = VqvaeMode::kHolistic;
   c.latent_window_norm = false;
+  c.train.lr_schedule = "cosine";
+  c.train.lr_min = 1e-6;
   const auto dir = test::temp_dir("vqvae_config");
   save_vqvae_config(c, (dir / "c.yaml").string());
   const auto back = load_vqvae_config((dir / "c.yaml").string());
@@ -103,6 +106,23 @@ TEST_CASE("VQ-VAE config survives a YAML round trip", "[vqvae][config]") {
   CHECK(a == b);
   CHECK(back.train.lr == c.train.lr);
   CHECK(back.train.seed == c.train.seed);
+  CHECK(back.train.lr_schedule == "cosine");
+  CHECK(back.train.lr_min == c.train.lr_min);
+}
+
+TEST_CASE("learning-rate schedules: constant, and a half cosine from lr to lr_min", "[vqvae][config]") {
+  CHECK(scheduled_lr("constant", 1e-3, 0, 500, 1000) == 1e-3);
+  CHECK(scheduled_lr("cosine", 1e-3, 1e-5, 0, 1000) == Approx(1e-3));
+  CHECK(scheduled_lr("cosine", 1e-3, 1e-5, 500, 1000) == Approx(0.5 * (1e-3 + 1e-5)));
+  CHECK(scheduled_lr("cosine", 1e-3, 1e-5, 250, 1000) == Approx(1e-5 + 0.5 * (1e-3 - 1e-5) * (1 + std::sqrt(0.5))));
+  CHECK(scheduled_lr("cosine", 1e-3, 1e-5, 1000, 1000) == Approx(1e-5));
+  CHECK(scheduled_lr("cosine", 1e-3, 1e-5, 2000, 1000) == Approx(1e-5));  // past the end: stays at lr_min
+  double prev = 1;
+  for (int s = 0; s <= 1000; s += 50) {
+    const double lr = scheduled_lr("cosine", 1e-3, 0, s, 1000);
+    CHECK(lr <= prev);
+    prev = lr;
+  }
 }
 
 TEST_CASE("VQ-VAE config errors name file, line and key", "[vqvae][config]") {
@@ -124,6 +144,8 @@ TEST_CASE("VQ-VAE config errors name file, line and key", "[vqvae][config]") {
   expect_error("part_dims: [7, 60, 48, 48, 50]\n", 1, "part_dims");      // must match the split
   expect_error("train:\n  batch: 0\n", 2, "train.batch");
   expect_error("ema_decay: 1.5\n", 1, "ema_decay");
+  expect_error("train:\n  lr_schedule: linear\n", 2, "train.lr_schedule");
+  expect_error("train:\n  lr: 0.001\n  lr_min: 0.01\n", 3, "train.lr_min");
   CHECK_THROWS_WITH(load_vqvae_config("/nonexistent/v.yaml"), Catch::Contains("/nonexistent/v.yaml"));
   // Defaults apply to an empty mapping.
   const auto d = parse_vqvae_config("{}");

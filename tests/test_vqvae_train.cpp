@@ -156,6 +156,7 @@ TEST_CASE("resume continues at the same step with the uninterrupted run's result
   cfg.train.log_every = 4;
   cfg.train.val_every = 3;
   cfg.train.joint_loss_weight = 0.5;
+  cfg.train.lr_schedule = "cosine";  // a function of the step: the resumed run continues the same curve
   const auto train = synthetic(10, 16, 3);  // 2 steps per epoch: reshuffles are crossed
   const auto val = synthetic(3, 16, 4);
   VqvaeTrainOptions opt;
@@ -239,4 +240,38 @@ TEST_CASE("cpu preset training speed", "[.bench]") {
               << " x 148 frames, " << threads << " thread(s): median " << ms[ms.size() / 2] << " ms/step ("
               << 1000 / ms[ms.size() / 2] << " steps/s), mean " << mean << " ms, min " << ms.front() << " ms\n";
   }
+}
+
+TEST_CASE("--init starts from a trained model's weights and records it; other architectures are refused",
+          "[vqvae][train]") {
+  torch::set_num_threads(1);
+  const auto x = synthetic(4, 16, 5);
+  auto cfg = tiny_config();
+  cfg.train.steps = 80;
+  VqvaeTrainOptions opt;
+  opt.console = false;
+  const auto dir_a = test::temp_dir("vqvae_init_a");
+  opt.out_dir = dir_a.string();
+  const auto a = train_vqvae(cfg, x, x, kMean, kStd, opt);
+  REQUIRE(a.finished);
+
+  // Continuing from A: the first loss is where A ended, far below a fresh start's (A's first).
+  auto more = cfg;
+  more.train.steps = 5;
+  more.train.lr_schedule = "cosine";
+  opt.out_dir = test::temp_dir("vqvae_init_b").string();
+  opt.init_dir = dir_a.string();
+  const auto b = train_vqvae(more, x, x, kMean, kStd, opt);
+  REQUIRE(b.finished);
+  INFO("A first " << a.loss.front() << ", A last " << a.loss.back() << ", B first " << b.loss.front());
+  CHECK(b.loss.front() < a.loss.front() / 3);
+  CHECK(b.loss.front() < 2 * a.loss.back());
+  const auto info = load_vqvae(opt.out_dir).info;
+  CHECK(info["training"]["init_from"]["dir"] == dir_a.string());
+  CHECK(info["training"]["init_from"]["steps"] == 80);
+
+  auto other = more;
+  other.code_dim = 4;
+  opt.out_dir = test::temp_dir("vqvae_init_c").string();
+  CHECK_THROWS_WITH(train_vqvae(other, x, x, kMean, kStd, opt), Catch::Contains("--init") && Catch::Contains(dir_a.string()));
 }

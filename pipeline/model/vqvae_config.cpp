@@ -8,6 +8,7 @@
 #include <stdexcept>
 
 #include "pipeline/core/config.h"
+#include "pipeline/model/lr_schedule.h"
 #include "pipeline/model/vqvae_parts.h"
 
 namespace ego4o::model {
@@ -29,6 +30,10 @@ void non_negative(core::ConfigReader& r, const std::string& key, int& v) {
 VqvaeTrainSettings read_train(core::ConfigReader r, VqvaeTrainSettings t) {
   r.get("lr", t.lr);
   r.check(t.lr > 0 && t.lr < 1, "lr", "must be in (0, 1)");
+  r.get("lr_schedule", t.lr_schedule);
+  r.check(is_lr_schedule(t.lr_schedule), "lr_schedule", "must be 'constant' or 'cosine', got '" + t.lr_schedule + "'");
+  r.get("lr_min", t.lr_min);
+  r.check(t.lr_min >= 0 && t.lr_min <= t.lr, "lr_min", "must be in [0, lr]");
   positive(r, "batch", t.batch);
   non_negative(r, "steps", t.steps);
   r.get("joint_loss_weight", t.joint_loss_weight);
@@ -107,6 +112,8 @@ std::string vqvae_config_to_yaml(const VqvaeConfig& c) {
   const auto& t = c.train;
   e << YAML::Key << "train" << YAML::Value << YAML::BeginMap;
   e << YAML::Key << "lr" << YAML::Value << t.lr;
+  e << YAML::Key << "lr_schedule" << YAML::Value << t.lr_schedule;
+  e << YAML::Key << "lr_min" << YAML::Value << t.lr_min;
   e << YAML::Key << "batch" << YAML::Value << t.batch;
   e << YAML::Key << "steps" << YAML::Value << t.steps;
   e << YAML::Key << "joint_loss_weight" << YAML::Value << t.joint_loss_weight;
@@ -146,6 +153,8 @@ void vqvae_config_to_json(const VqvaeConfig& c, nlohmann::json& j) {
        {"commit_beta", c.commit_beta},
        {"train",
         {{"lr", t.lr},
+         {"lr_schedule", t.lr_schedule},
+         {"lr_min", t.lr_min},
          {"batch", t.batch},
          {"steps", t.steps},
          {"joint_loss_weight", t.joint_loss_weight},

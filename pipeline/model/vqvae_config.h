@@ -15,7 +15,9 @@ namespace ego4o::model {
 enum class VqvaeMode { kPart, kHolistic };
 
 struct VqvaeTrainSettings {
-  double lr = 1e-4;                // Adam, constant (ego4o-code.md §1: the StepLR never fires)
+  double lr = 1e-4;                // Adam (ego4o-code.md §1: constant, the StepLR never fires)
+  std::string lr_schedule = "constant";  // or "cosine": lr -> lr_min over `steps` (lr_schedule.h)
+  double lr_min = 0.0;
   int batch = 128;
   int steps = 28000;               // optimiser steps (≈30 epochs of Nymeria, ego4o-code.md §1)
   double joint_loss_weight = 0.0;  // x MSE of root-relative joints (m) via recover_from_ric; 0 = code's loss

@@ -13,6 +13,7 @@
 #include <random>
 #include <sstream>
 
+#include "pipeline/model/lr_schedule.h"
 #include "pipeline/model/recover.h"
 #include "pipeline/model/vqvae.h"
 #include "pipeline/model/vqvae_io.h"
@@ -173,6 +174,28 @@ void check_windows(const at::Tensor& t, const char* what) {
   }
 }
 
+// Every parameter and buffer (EMA codebooks, counts) of `to` from the same-named tensor of `from`; a
+// missing name or a different shape is an error naming it, since a partial copy would train silently worse.
+void copy_weights(VqvaeImpl& from, VqvaeImpl& to, const std::string& from_dir) {
+  torch::NoGradGuard ng;
+  auto copy_all = [&](const torch::OrderedDict<std::string, at::Tensor>& src,
+                      const torch::OrderedDict<std::string, at::Tensor>& dst, const char* what) {
+    if (src.size() != dst.size()) {
+      throw std::invalid_argument("--init " + from_dir + ": " + std::to_string(src.size()) + " " + what + ", the config has " +
+                                  std::to_string(dst.size()) + " (a different architecture)");
+    }
+    for (const auto& kv : dst) {
+      const at::Tensor* s = src.find(kv.key());
+      if (s == nullptr || s->sizes() != kv.value().sizes()) {
+        throw std::invalid_argument("--init " + from_dir + ": " + what + " '" + kv.key() + "' is missing or has another shape");
+      }
+      kv.value().copy_(*s);
+    }
+  };
+  copy_all(from.named_parameters(true), to.named_parameters(true), "parameters");
+  copy_all(from.named_buffers(true), to.named_buffers(true), "buffers");
+}
+
 at::Tensor crop(const at::Tensor& t, int unit) {
   if (!t.defined() || t.numel() == 0) return t;
   const int64_t frames = t.size(1) - t.size(1) % unit;
@@ -240,11 +263,19 @@ VqvaeTrainResult train_vqvae(const VqvaeConfig& cfg, const at::Tensor& train_in,
   const int64_t val_every = tc.val_every > 0 ? tc.val_every : epoch_steps;
 
   int step = 0;
+  nlohmann::json init_info;
   if (resuming) {
     step = ckpt.load(*model, adam, sampler, cfg);
     log->info("resumed from {} at step {}", ckpt.dir.string(), step);
   } else if (opt.resume) {
     log->warn("resume requested but {} has no checkpoint; starting fresh", ckpt.dir.string());
+  }
+  if (!opt.init_dir.empty()) {
+    // Kept in model.json also when resuming, so the provenance of a warm-started model survives a stop.
+    const LoadedVqvae init = load_vqvae(opt.init_dir);
+    if (!resuming) copy_weights(*init.model, *model, opt.init_dir);
+    init_info = {{"dir", opt.init_dir}, {"steps", init.info.value("training", nlohmann::json::object()).value("steps", 0)}};
+    if (!resuming) log->info("weights initialised from {} ({} steps)", opt.init_dir, init_info["steps"].get<int>());
   }
   log->info("vqvae '{}' ({}): {} parameters, {} parts x {} codes x {} dims, width {}; {} train / {} val windows of {} "
             "frames; batch {}, lr {}, {} steps ({} per epoch), threads {}",
@@ -287,6 +318,8 @@ VqvaeTrainResult train_vqvae(const VqvaeConfig& cfg, const at::Tensor& train_in,
       joint = torch::mse_loss(root_relative(features_to_joints(out.recon, mean_t, std_t)), gt);
       loss = loss + tc.joint_loss_weight * joint;
     }
+    const double lr = scheduled_lr(tc.lr_schedule, tc.lr, tc.lr_min, step, tc.steps);
+    for (auto& g : adam.param_groups()) static_cast<torch::optim::AdamOptions&>(g.options()).lr(lr);
     adam.zero_grad();
     loss.backward();
     adam.step();
@@ -312,10 +345,10 @@ VqvaeTrainResult train_vqvae(const VqvaeConfig& cfg, const at::Tensor& train_in,
       const double used = codes_seen.to(torch::kDouble).mean().item<double>();
       const double ppl = out.perplexity.mean().item<double>();
       log->info("step {}/{} loss {:.5f} recon {:.5f} commit {:.3g}{} usage {:.1f}% alive {:.1f}% ppl {:.1f} "
-                "{:.2f} steps/s eta {}",
+                "lr {:.3g} {:.2f} steps/s eta {}",
                 step, tc.steps, acc_loss / acc_n, acc_recon / acc_n, acc_commit / acc_n,
                 joint_loss ? fmt::format(" joint {:.3g}", acc_joint / acc_n) : std::string(), 100.0 * used,
-                100.0 * alive, ppl, rate, format_duration(rate > 0 ? (tc.steps - step) / rate : -1));
+                100.0 * alive, ppl, lr, rate, format_duration(rate > 0 ? (tc.steps - step) / rate : -1));
       codes_seen.zero_();
       t_last = now;
       step_last = step;
@@ -352,6 +385,7 @@ VqvaeTrainResult train_vqvae(const VqvaeConfig& cfg, const at::Tensor& train_in,
                              {"steps_per_s_last_run", res.steps_per_s},
                              {"threads", tc.threads},
                              {"seed", tc.seed}};
+  if (!init_info.empty()) training["init_from"] = init_info;
   nlohmann::json final_metrics = {{"codebook_alive", model->codebook_alive()}};
   if (!res.loss.empty()) final_metrics["train_loss_last_step"] = res.loss.back();
   if (res.val.windows > 0) {

@@ -21,6 +21,9 @@ struct VqvaeTrainOptions {
   int stop_at_step = 0;                 // > 0: checkpoint and return unfinished once this step is reached
   bool keep_checkpoint = false;         // keep out_dir/checkpoint after a finished run
   bool console = true;                  // progress lines on stdout too (always in out_dir/train.log)
+  // A trained model directory of the same architecture whose weights (and EMA codebooks) start this run,
+  // as the Ego4o code starts from the TLControl VQ-VAE; the optimiser starts fresh. Ignored when resuming.
+  std::string init_dir;
 };
 
 struct VqvaeValMetrics {
