@@ -11,7 +11,7 @@ train:
   lr: 3.0e-4                    # IMUPoser
   batch: 16
   epochs: 0
-  steps: 2400
+  steps: 3200
   seed: 1234
   setups: train
   noisy_input: true

@@ -1,4 +1,4 @@
-# Multi-modal encoder sized to train on a 2-core CPU in about 40 min (2400 steps, ~1 step/s with 1 thread), against
+# Multi-modal encoder sized to train on a 2-core CPU in about an hour (3200 steps, ~1 step/s with 1 thread), against
 # configs/model/vqvae-cpu.yaml (K = 256 codes per part). Same architecture as encoder-paper.yaml: narrower, 2 + 2 layers.
 name: cpu
 d_model: 128
@@ -16,12 +16,13 @@ slot_embedding: false
 max_token_steps: 64
 gumbel_tau: 1.0
 loss: code
-lambda: 1.0
+lambda: 10.0                    # x feature MSE through the decoder; measured 1 / 10 and the paper's form (docs/RESULTS.md)
+recon_latents: gumbel           # the paper's hard Gumbel; 'expected' measured level at 800 steps, worse with argmax
 train:
   lr: 3.0e-4                    # higher than the paper's 1e-4: a short run
   batch: 16
   epochs: 0
-  steps: 2400                   # the budget; configs/model/baseline-cpu.yaml gets the same steps x batch
+  steps: 3200                   # the budget; configs/model/baseline-cpu.yaml gets the same steps x batch
   seed: 1234
   setups: train
   noisy_input: true

@@ -15,12 +15,13 @@ slot_embedding: false
 max_token_steps: 64
 gumbel_tau: 1
 loss: code
-lambda: 1
+lambda: 10
+recon_latents: gumbel
 train:
   lr: 0.00029999999999999997
   batch: 16
   epochs: 0
-  steps: 2400
+  steps: 3200
   seed: 1234
   setups: train
   noisy_input: true
