@@ -32,7 +32,8 @@ demo: build
 
 # Rebuilds models/default from ../shared/data (docs/RESULTS.md): two datasets (64-frame windows for the
 # VQ-VAE, 150-frame windows with noisy IMUs for the encoder), the cpu VQ-VAE, then the cpu encoder against
-# it. About 75 min on this 2-core machine; runs/model/ keeps the intermediate outputs (and their train.log).
+# it. About 100 min on this 2-core machine (VQ-VAE 30, encoder 68); runs/model/ keeps the intermediate
+# outputs (and their train.log).
 MODEL_RUN ?= runs/model
 model: build data
 	$(EGO4O) dataset build --input $(BUILD_DIR)/data --out $(MODEL_RUN)/ds64 --window 64 --stride 8 --val-stride 32 --threads 2
