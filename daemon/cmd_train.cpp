@@ -3,6 +3,7 @@
 
 #include <iostream>
 #include <memory>
+#include <optional>
 
 #include "daemon/commands.h"
 #include "daemon/tensors.h"
@@ -34,11 +35,12 @@ int run_train_vqvae(const TrainArgs& a) {
   std::cout << "dataset " << a.data << ": " << d.train.windows << " train, " << d.val.windows << " val windows of "
             << d.train.frames << " frames\n";
   auto [mean, std] = stats_tensors(d);
+  std::optional<model::LoadedVqvae> init;
   if (!a.init.empty()) {
     // A warm start keeps the normalisation its weights were trained with.
-    const model::LoadedVqvae init = model::load_vqvae(a.init);
-    mean = init.mean;
-    std = init.std;
+    init = model::load_vqvae(a.init);
+    mean = init->mean;
+    std = init->std;
   }
   const at::Tensor train = normalized_features(d.train, mean, std);
   const at::Tensor val = normalized_features(d.val, mean, std);
@@ -48,7 +50,7 @@ int run_train_vqvae(const TrainArgs& a) {
   opt.dataset_manifest_sha256 = d.manifest_sha256;
   opt.dataset_dir = a.data;
   opt.stop_at_step = a.stop_at_step;
-  opt.init_dir = a.init;
+  opt.init = init ? &*init : nullptr;
   const auto r = model::train_vqvae(cfg, train, val, mean, std, opt);
   std::cout << (r.finished ? "finished" : "stopped") << " at step " << r.step << " (" << r.steps_per_s
             << " steps/s); val recon MSE " << r.val.recon_mse << ", MPJPE " << r.val.mpjpe_mm << " mm\n";

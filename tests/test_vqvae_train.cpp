@@ -260,7 +260,8 @@ TEST_CASE("--init starts from a trained model's weights and records it; other ar
   more.train.steps = 5;
   more.train.lr_schedule = "cosine";
   opt.out_dir = test::temp_dir("vqvae_init_b").string();
-  opt.init_dir = dir_a.string();
+  const LoadedVqvae init_a = load_vqvae(dir_a.string());
+  opt.init = &init_a;
   const auto b = train_vqvae(more, x, x, kMean, kStd, opt);
   REQUIRE(b.finished);
   INFO("A first " << a.loss.front() << ", A last " << a.loss.back() << ", B first " << b.loss.front());

@@ -270,12 +270,12 @@ VqvaeTrainResult train_vqvae(const VqvaeConfig& cfg, const at::Tensor& train_in,
   } else if (opt.resume) {
     log->warn("resume requested but {} has no checkpoint; starting fresh", ckpt.dir.string());
   }
-  if (!opt.init_dir.empty()) {
+  if (opt.init != nullptr) {
     // Kept in model.json also when resuming, so the provenance of a warm-started model survives a stop.
-    const LoadedVqvae init = load_vqvae(opt.init_dir);
-    if (!resuming) copy_weights(*init.model, *model, opt.init_dir);
-    init_info = {{"dir", opt.init_dir}, {"steps", init.info.value("training", nlohmann::json::object()).value("steps", 0)}};
-    if (!resuming) log->info("weights initialised from {} ({} steps)", opt.init_dir, init_info["steps"].get<int>());
+    if (!resuming) copy_weights(*opt.init->model, *model, opt.init->dir);
+    init_info = {{"dir", opt.init->dir},
+                 {"steps", opt.init->info.value("training", nlohmann::json::object()).value("steps", 0)}};
+    if (!resuming) log->info("weights initialised from {} ({} steps)", opt.init->dir, init_info["steps"].get<int>());
   }
   log->info("vqvae '{}' ({}): {} parameters, {} parts x {} codes x {} dims, width {}; {} train / {} val windows of {} "
             "frames; batch {}, lr {}, {} steps ({} per epoch), threads {}",

@@ -12,6 +12,7 @@
 namespace ego4o::model {
 
 class VqvaeImpl;
+struct LoadedVqvae;  // vqvae_io.h
 
 struct VqvaeTrainOptions {
   std::string out_dir;                  // the model directory; checkpoints go to out_dir/checkpoint
@@ -21,9 +22,11 @@ struct VqvaeTrainOptions {
   int stop_at_step = 0;                 // > 0: checkpoint and return unfinished once this step is reached
   bool keep_checkpoint = false;         // keep out_dir/checkpoint after a finished run
   bool console = true;                  // progress lines on stdout too (always in out_dir/train.log)
-  // A trained model directory of the same architecture whose weights (and EMA codebooks) start this run,
-  // as the Ego4o code starts from the TLControl VQ-VAE; the optimiser starts fresh. Ignored when resuming.
-  std::string init_dir;
+  // A trained model of the same architecture whose weights (and EMA codebooks) start this run, as the
+  // Ego4o code starts from the TLControl VQ-VAE; the optimiser starts fresh. Its weights are ignored when
+  // resuming (the checkpoint has them), its provenance is kept. The caller loads it once: its mean/std are
+  // also what the training windows must be normalised with.
+  const LoadedVqvae* init = nullptr;
 };
 
 struct VqvaeValMetrics {
