@@ -207,17 +207,14 @@ std::string find_vqvae_dir(const std::string& dir_str) {
   throw std::runtime_error((dir / kCaptureInfoFile).string() + ": kind '" + kind + "' holds no VQ-VAE");
 }
 
-namespace {
-// Latents [B, P*d, T'] the decoder reads, from the encoder's logits [B, P, T', K].
-at::Tensor latents_from_logits(CaptureModel& m, const at::Tensor& logits, CodeDecoding decoding) {
+at::Tensor latents_from_logits(const model::VqvaeImpl& vqvae, const at::Tensor& logits, CodeDecoding decoding) {
   switch (decoding) {
-    case CodeDecoding::kArgmax: return m.vqvae->dequantize(argmax_codes(logits));
-    case CodeDecoding::kSample: return m.vqvae->dequantize(sampled_codes(logits));
-    case CodeDecoding::kExpected: return codes_to_latents(torch::softmax(logits, -1), *m.vqvae);
+    case CodeDecoding::kArgmax: return vqvae.dequantize(argmax_codes(logits));
+    case CodeDecoding::kSample: return vqvae.dequantize(sampled_codes(logits));
+    case CodeDecoding::kExpected: return codes_to_latents(torch::softmax(logits, -1), vqvae);
   }
   throw std::logic_error("latents_from_logits: unknown decoding");
 }
-}  // namespace
 
 CodeDecoding parse_code_decoding(const std::string& name) {
   if (name == "argmax") return CodeDecoding::kArgmax;
@@ -252,7 +249,7 @@ at::Tensor encoder_features(CaptureModel& m, const at::Tensor& imu, const at::Te
     const int64_t have = logits.size(2);
     if (need < have) logits = logits.narrow(2, have - need, need);
   }
-  auto out = m.vqvae->decode_latents(latents_from_logits(m, logits, decoding));
+  auto out = m.vqvae->decode_latents(latents_from_logits(*m.vqvae, logits, decoding));
   m.encoder->train(enc_training);
   m.vqvae->train(vq_training);
   return tail_frames > 0 ? out.narrow(1, out.size(1) - tail_frames, tail_frames) : out;

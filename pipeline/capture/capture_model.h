@@ -42,6 +42,8 @@ std::string to_string(CaptureKind kind);  // "encoder" | "baseline"
 enum class CodeDecoding { kArgmax, kSample, kExpected };
 CodeDecoding parse_code_decoding(const std::string& name);  // "argmax" | "sample" | "expected"; throws otherwise
 std::string to_string(CodeDecoding decoding);
+// The latents [B, P*d, T'] the decoder reads, from the encoder's logits [B, P, T', K].
+at::Tensor latents_from_logits(const model::VqvaeImpl& vqvae, const at::Tensor& logits, CodeDecoding decoding);
 
 // A loaded model, shared and read-only at inference (modules in eval mode).
 struct CaptureModel {

@@ -502,13 +502,13 @@ CaptureTrainResult train_encoder(const EncoderConfig& cfg, const model::LoadedVq
       const auto codes = codes_va.narrow(0, s, b);
       ce += torch::nn::functional::cross_entropy(logits.reshape({-1, k}), codes.reshape({-1})).item<double>() * b;
       acc += (logits.argmax(-1) == codes).to(torch::kFloat).mean().item<double>() * b;
-      const auto decoded = vqvae.decode_indices(argmax_codes(logits));
+      const auto decoded = vqvae.decode_latents(latents_from_logits(vqvae, logits, CodeDecoding::kArgmax));
       mse += torch::mse_loss(decoded, va.features.narrow(0, s, b)).item<double>() * b;
       const auto joints = model::recover_from_ric(model::denormalise_features(decoded, mean, stdv));
       const auto e = model::mpjpe_per_frame_m(joints, va.joints.narrow(0, s, b));
       mpjpe += e.sum().item<double>();
       frames += e.numel();
-      const auto soft = vqvae.decode_latents(codes_to_latents(torch::softmax(logits, -1), vqvae));
+      const auto soft = vqvae.decode_latents(latents_from_logits(vqvae, logits, CodeDecoding::kExpected));
       const auto soft_joints = model::recover_from_ric(model::denormalise_features(soft, mean, stdv));
       mpjpe_expected += model::mpjpe_per_frame_m(soft_joints, va.joints.narrow(0, s, b)).sum().item<double>();
     }
