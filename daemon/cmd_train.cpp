@@ -4,6 +4,7 @@
 #include <iostream>
 #include <memory>
 #include <optional>
+#include <vector>
 
 #include "daemon/commands.h"
 #include "daemon/tensors.h"
@@ -23,6 +24,7 @@ namespace {
 struct TrainArgs {
   std::string config, data, out, vqvae;
   std::string init;  // vqvae: warm-start weights
+  std::vector<std::string> extra_data;  // encoder, baseline: more training windows
   bool resume = false;
   int stop_at_step = 0;
   int threads = 0;
@@ -60,10 +62,18 @@ int run_train_vqvae(const TrainArgs& a) {
 int run_train_capture(const TrainArgs& a, bool baseline) {
   const dataset::Dataset d = dataset::load_dataset(a.data);
   std::cout << "dataset " << a.data << ": " << d.train.windows << " train, " << d.val.windows << " val windows\n";
+  std::vector<dataset::Dataset> extra;
+  extra.reserve(a.extra_data.size());
+  for (const auto& dir : a.extra_data) {
+    extra.push_back(dataset::load_dataset(dir));
+    std::cout << "extra training data " << dir << ": " << extra.back().train.windows << " train windows of "
+              << extra.back().train.frames << " frames\n";
+  }
   capture::CaptureTrainOptions opt;
   opt.out_dir = a.out;
   opt.resume = a.resume;
   opt.stop_at_step = a.stop_at_step;
+  for (const auto& e : extra) opt.extra_train.push_back(&e);
   capture::CaptureTrainResult r;
   if (baseline) {
     auto cfg = capture::load_baseline_config(a.config);
@@ -112,6 +122,9 @@ void add_train_command(CLI::App& app, int& rc) {
   enc->add_flag("--resume", args->resume, "Continue from MODEL_DIR/checkpoint");
   enc->add_option("--stop-at-step", args->stop_at_step, "Checkpoint and stop at this step (resume later)");
   enc->add_option("--threads", args->threads, "Torch intra-op threads (default: the config's)");
+  enc->add_option("--extra-data", args->extra_data,
+                  "More training windows from another dataset's train split, e.g. shorter windows (repeatable)")
+      ->check(CLI::ExistingDirectory);
   enc->callback([args, &rc] { rc = run_train_capture(*args, false); });
 
   auto* base = train->add_subcommand("baseline", "Train the IMUPoser-style peer baseline (BiLSTM)");
@@ -123,6 +136,9 @@ void add_train_command(CLI::App& app, int& rc) {
   base->add_flag("--resume", args->resume, "Continue from MODEL_DIR/checkpoint");
   base->add_option("--stop-at-step", args->stop_at_step, "Checkpoint and stop at this step (resume later)");
   base->add_option("--threads", args->threads, "Torch intra-op threads (default: the config's)");
+  base->add_option("--extra-data", args->extra_data,
+                   "More training windows from another dataset's train split, e.g. shorter windows (repeatable)")
+      ->check(CLI::ExistingDirectory);
   base->callback([args, &rc] { rc = run_train_capture(*args, true); });
 }
 

@@ -86,3 +86,21 @@ TEST_CASE("train_baseline writes a flat model directory that loads in one call",
   CHECK(torch::equal(predict_features(*res.model, imu, active), predict_features(*m, imu, active)));
   CHECK_THROWS_WITH(load_capture_model(test::temp_dir("baseline_empty").string()), Catch::Contains("model.json"));
 }
+
+TEST_CASE("the baseline trains on the same extra pools as the encoder", "[baseline]") {
+  const auto ds = test::synthetic_dataset(8, 4, 16);
+  auto extra = test::synthetic_dataset(12, 0, 8);
+  extra.train.subject.assign(12, "another-subject");
+  auto cfg = tiny_baseline();
+  cfg.train.steps = 10;
+  CaptureTrainOptions opt;
+  opt.console = false;
+  opt.extra_train = {&extra};
+  opt.out_dir = test::temp_dir("baseline_train_pools").string();
+  const auto res = train_baseline(cfg, ds, opt);
+  REQUIRE(res.finished);
+  REQUIRE(res.pool_steps.size() == 2);
+  CHECK(res.pool_steps[0] + res.pool_steps[1] == 10);
+  CHECK(res.pool_steps[1] > 0);
+  CHECK(res.model->info["training"]["extra_train"][0]["train_windows"] == 12);
+}

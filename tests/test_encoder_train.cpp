@@ -148,3 +148,53 @@ TEST_CASE("the paper's loss (CE + lambda x joint error in mm) trains too", "[tra
   CHECK(text.find("joint_mm") != std::string::npos);
   CHECK(text.find("2 setups") != std::string::npos);
 }
+
+TEST_CASE("extra training datasets of another window length join as pools, resume exactly and never leak", "[train]") {
+  const auto ds = test::synthetic_dataset(8, 4, 16);
+  auto extra = test::synthetic_dataset(12, 0, 8);
+  extra.dir = "<synthetic-short>";
+  extra.train.subject.assign(12, "another-subject");
+  const auto vq = test::tiny_vqvae(test::features_of(ds.train));
+  auto cfg = tiny_config();
+  cfg.train.steps = 12;
+
+  CaptureTrainOptions opt;
+  opt.console = false;
+  opt.extra_train = {&extra};
+  opt.out_dir = test::temp_dir("encoder_train_pools").string();
+  const auto full = train_encoder(cfg, vq, ds, opt);
+  REQUIRE(full.finished);
+  REQUIRE(full.pool_steps.size() == 2);
+  CHECK(full.pool_steps[0] + full.pool_steps[1] == 12);
+  CHECK(full.pool_steps[0] > 0);  // 128 of 224 frames: the main pool gets ~57 % of the steps
+  CHECK(full.pool_steps[1] > 0);
+  const auto& extra_info = full.model->info["training"]["extra_train"];
+  REQUIRE(extra_info.size() == 1);
+  CHECK(extra_info[0]["train_windows"] == 12);
+  CHECK(extra_info[0]["frames"] == 8);
+
+  // Both pools' samplers are in the checkpoint: stopped and resumed gives the uninterrupted weights.
+  opt.out_dir = test::temp_dir("encoder_train_pools_resumed").string();
+  opt.stop_at_step = 5;
+  REQUIRE_FALSE(train_encoder(cfg, vq, ds, opt).finished);
+  opt.stop_at_step = 0;
+  opt.resume = true;
+  const auto rest = train_encoder(cfg, vq, ds, opt);
+  REQUIRE(rest.finished);
+  CHECK(rest.pool_steps[0] + rest.pool_steps[1] == 7);
+  const auto wa = weights(*full.model->encoder), wb = weights(*rest.model->encoder);
+  REQUIRE(wa.size() == wb.size());
+  for (size_t i = 0; i < wa.size(); ++i) CHECK(torch::equal(wa[i], wb[i]));
+
+  // A subject the main dataset validates on must not be trained on through an extra dataset.
+  opt.resume = false;
+  opt.out_dir = test::temp_dir("encoder_train_pools_leak").string();
+  auto leaky = extra;
+  leaky.train.subject[3] = "synthetic";  // the main dataset's val subject
+  opt.extra_train = {&leaky};
+  CHECK_THROWS_WITH(train_encoder(cfg, vq, ds, opt), Catch::Contains("subject 'synthetic'"));
+  auto clean_only = test::synthetic_dataset(12, 0, 8, /*noisy=*/false);
+  clean_only.train.subject.assign(12, "another-subject");
+  opt.extra_train = {&clean_only};
+  CHECK_THROWS_WITH(train_encoder(cfg, vq, ds, opt), Catch::Contains("without noisy IMUs"));
+}

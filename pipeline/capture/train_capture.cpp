@@ -13,6 +13,7 @@
 #include <fstream>
 #include <functional>
 #include <random>
+#include <set>
 #include <sstream>
 
 #include "pipeline/capture/capture_model.h"
@@ -77,6 +78,62 @@ class WindowSampler {
   std::mt19937_64 rng_;
   std::vector<int64_t> perm_;
   int64_t cursor_ = 0, epoch_ = 0;
+};
+
+// Batches from one or more pools of windows (one per window length, since a batch is one tensor): each step
+// picks a pool with probability proportional to its frames, then takes that pool's next batch. A single pool
+// draws nothing from the pool RNG, so a one-dataset run keeps its batch sequence (and checkpoint layout).
+class PoolSampler {
+ public:
+  PoolSampler(const std::vector<int64_t>& windows, const std::vector<int64_t>& frames, int64_t batch, uint64_t seed)
+      : rng_(seed ^ 0x9001ull) {
+    double total = 0;
+    for (size_t i = 0; i < windows.size(); ++i) {
+      pools_.emplace_back(windows[i], std::min(batch, windows[i]), seed + 7919ull * i);
+      total += static_cast<double>(windows[i] * frames[i]);
+      cumulative_.push_back(total);
+    }
+    for (auto& c : cumulative_) c /= total;
+  }
+
+  std::pair<size_t, std::vector<int64_t>> next() {
+    size_t p = 0;
+    if (pools_.size() > 1) {
+      const double u = static_cast<double>(rng_() >> 11) * 0x1.0p-53;
+      while (p + 1 < pools_.size() && u >= cumulative_[p]) ++p;
+    }
+    return {p, pools_[p].next()};
+  }
+
+  // Probability of drawing pool p.
+  double share(size_t p) const { return cumulative_[p] - (p == 0 ? 0.0 : cumulative_[p - 1]); }
+
+  json state() const {
+    if (pools_.size() == 1) return pools_[0].state();
+    json pools = json::array();
+    for (const auto& s : pools_) pools.push_back(s.state());
+    std::ostringstream r;
+    r << rng_;
+    return {{"pools", pools}, {"pool_rng", r.str()}};
+  }
+
+  void restore(const json& j) {
+    if (pools_.size() == 1) {
+      pools_[0].restore(j);
+      return;
+    }
+    if (!j.contains("pools") || j.at("pools").size() != pools_.size()) {
+      throw std::runtime_error("checkpoint sampler has another number of training pools (datasets)");
+    }
+    for (size_t i = 0; i < pools_.size(); ++i) pools_[i].restore(j.at("pools")[i]);
+    std::istringstream r(j.at("pool_rng").get<std::string>());
+    r >> rng_;
+  }
+
+ private:
+  std::vector<WindowSampler> pools_;
+  std::vector<double> cumulative_;
+  std::mt19937_64 rng_;
 };
 
 // Each sample's active set, uniform over the configured setups (ego4o-code.md §2: uniform over 25 keys).
@@ -177,7 +234,7 @@ struct TrainHooks {
   std::string kind;             // "encoder" | "baseline"
   torch::nn::Module* module = nullptr;
   json architecture;            // must match to resume
-  std::function<StepResult(const at::Tensor& idx, const at::Tensor& active)> step;
+  std::function<StepResult(size_t pool, const at::Tensor& idx, const at::Tensor& active)> step;
   std::function<CaptureValMetrics()> validate;
 };
 
@@ -185,7 +242,7 @@ struct Checkpoint {
   fs::path dir;
   bool exists() const { return fs::exists(dir / "state.json"); }
 
-  void save(torch::nn::Module& module, torch::optim::Adam& opt, int step, const WindowSampler& sampler,
+  void save(torch::nn::Module& module, torch::optim::Adam& opt, int step, const PoolSampler& sampler,
             const SetupSampler& setups, const TrainHooks& hooks) const {
     const fs::path tmp = dir.string() + ".tmp";
     fs::remove_all(tmp);
@@ -207,7 +264,7 @@ struct Checkpoint {
     fs::rename(tmp, dir);
   }
 
-  int load(torch::nn::Module& module, torch::optim::Adam& opt, WindowSampler& sampler, SetupSampler& setups,
+  int load(torch::nn::Module& module, torch::optim::Adam& opt, PoolSampler& sampler, SetupSampler& setups,
            const TrainHooks& hooks) const {
     const auto state_file = (dir / "state.json").string();
     json st;
@@ -245,12 +302,21 @@ json val_json(const CaptureValMetrics& v, bool encoder) {
   return j;
 }
 
-// The shared loop. Returns with res.step / finished / loss / val / history filled; the caller writes the model.
-void run_loop(const CaptureTrainSettings& tc, TrainHooks& hooks, int64_t n_train, const CaptureTrainOptions& opt,
-              spdlog::logger& log, bool resuming, CaptureTrainResult& res, int64_t& epoch_steps_out) {
-  const int64_t batch = std::min<int64_t>(tc.batch, n_train);
-  if (batch < tc.batch) log.warn("batch {} exceeds the {} training windows; using {}", tc.batch, n_train, batch);
-  WindowSampler sampler(n_train, batch, tc.seed);
+// The shared loop over the training pools (`pool_windows` / `pool_frames`: windows and frames per window of
+// each). Returns with res.step / finished / loss / val / history filled; the caller writes the model.
+void run_loop(const CaptureTrainSettings& tc, TrainHooks& hooks, const std::vector<int64_t>& pool_windows,
+              const std::vector<int64_t>& pool_frames, const CaptureTrainOptions& opt, spdlog::logger& log,
+              bool resuming, CaptureTrainResult& res, int64_t& epoch_steps_out) {
+  int64_t n_train = 0;
+  for (const int64_t n : pool_windows) n_train += n;
+  const int64_t batch = std::min<int64_t>(tc.batch, pool_windows[0]);
+  if (batch < tc.batch) log.warn("batch {} exceeds the {} training windows; using {}", tc.batch, pool_windows[0], batch);
+  PoolSampler sampler(pool_windows, pool_frames, batch, tc.seed);
+  res.pool_steps.assign(pool_windows.size(), 0);
+  for (size_t p = 0; pool_windows.size() > 1 && p < pool_windows.size(); ++p) {
+    log.info("training pool {}: {} windows of {} frames, drawn for {:.1f}% of the steps", p, pool_windows[p],
+             pool_frames[p], 100.0 * sampler.share(p));
+  }
   SetupSampler setups(parse_setups(tc.setups), tc.seed);
   const int64_t epoch_steps = std::max<int64_t>(1, n_train / batch);
   epoch_steps_out = epoch_steps;
@@ -302,11 +368,12 @@ void run_loop(const CaptureTrainSettings& tc, TrainHooks& hooks, int64_t n_train
 
   while (step < total) {
     if (opt.stop_at_step > 0 && step >= opt.stop_at_step) break;
-    const auto idx_v = sampler.next();
+    const auto [pool, idx_v] = sampler.next();
+    ++res.pool_steps[pool];
     const auto idx = torch::tensor(idx_v, torch::kLong);
     const auto active = mask_tensor(setups.draw(idx_v.size()));
     hooks.module->train();
-    StepResult r = hooks.step(idx, active);
+    StepResult r = hooks.step(pool, idx, active);
     adam.zero_grad();
     r.loss.backward();
     if (tc.grad_clip > 0) torch::nn::utils::clip_grad_norm_(params, tc.grad_clip);
@@ -348,6 +415,11 @@ void run_loop(const CaptureTrainSettings& tc, TrainHooks& hooks, int64_t n_train
   const double train_seconds = res.seconds - val_seconds;
   res.steps_per_s = train_seconds > 0 ? res.loss.size() / train_seconds : 0;
   res.finished = step >= total;
+  if (res.pool_steps.size() > 1) {
+    std::string per_pool;
+    for (const int64_t n : res.pool_steps) per_pool += (per_pool.empty() ? "" : ", ") + std::to_string(n);
+    log.info("steps of this run per training pool: {}", per_pool);
+  }
   if (!res.finished) {
     ckpt.save(*hooks.module, adam, step, sampler, setups, hooks);
     log.info("stopped at step {} (checkpoint {}); resume to continue", step, ckpt.dir.string());
@@ -356,13 +428,53 @@ void run_loop(const CaptureTrainSettings& tc, TrainHooks& hooks, int64_t n_train
   validate();
 }
 
-void check_dataset(const dataset::Dataset& data, const char* who) {
+void check_dataset(const dataset::Dataset& data, const CaptureTrainOptions& opt, const char* who) {
   if (data.train.windows == 0) throw std::invalid_argument(std::string(who) + ": the dataset has no training windows");
   if (data.train.frames < kFramesPerToken) throw std::invalid_argument(std::string(who) + ": windows are too short");
+  std::set<std::string> val_subjects(data.val.subject.begin(), data.val.subject.end());
+  for (const auto* extra : opt.extra_train) {
+    const std::string name = std::string(who) + ": extra training dataset " + (extra ? extra->dir : "<null>");
+    if (!extra || extra->train.windows == 0) throw std::invalid_argument(name + " has no training windows");
+    if (extra->train.frames < kFramesPerToken) throw std::invalid_argument(name + ": windows are too short");
+    if (std::abs(extra->fps - data.fps) > 1e-6) {
+      throw std::invalid_argument(name + " is at " + std::to_string(extra->fps) + " fps, the main dataset at " +
+                                  std::to_string(data.fps));
+    }
+    if (!data.train.imu_noisy.empty() && extra->train.imu_noisy.empty()) {
+      throw std::invalid_argument(name + " was built without noisy IMUs, the main dataset with");
+    }
+    // A subject validated on must never be trained on (split by subject, ../shared/data/README.md).
+    for (const auto& subj : extra->train.subject) {
+      if (val_subjects.count(subj)) {
+        throw std::invalid_argument(name + " trains on subject '" + subj + "', a validation subject of " + data.dir);
+      }
+    }
+  }
 }
 
-json provenance(const dataset::Dataset& data, const CaptureTrainSettings& tc, const CaptureTrainResult& res,
-                int64_t epoch_steps, int64_t frames, bool noisy_used) {
+// The training pools: the main dataset's train split, then each extra one's.
+std::vector<SplitTensors> training_pools(const dataset::Dataset& data, const CaptureTrainOptions& opt, bool noisy,
+                                         const at::Tensor& mean, const at::Tensor& stdv) {
+  std::vector<SplitTensors> pools;
+  pools.push_back(split_tensors(data.train, noisy, mean, stdv, "train"));
+  for (const auto* extra : opt.extra_train) pools.push_back(split_tensors(extra->train, noisy, mean, stdv, "extra train"));
+  return pools;
+}
+
+std::vector<int64_t> pool_windows(const std::vector<SplitTensors>& pools) {
+  std::vector<int64_t> n;
+  for (const auto& p : pools) n.push_back(p.windows());
+  return n;
+}
+
+std::vector<int64_t> pool_frames(const std::vector<SplitTensors>& pools) {
+  std::vector<int64_t> n;
+  for (const auto& p : pools) n.push_back(p.imu.size(1));
+  return n;
+}
+
+json provenance(const dataset::Dataset& data, const CaptureTrainOptions& opt, const CaptureTrainSettings& tc,
+                const CaptureTrainResult& res, int64_t epoch_steps, int64_t frames, bool noisy_used) {
   json t = {{"dataset_manifest_sha256", data.manifest_sha256},
             {"dataset_dir", data.dir},
             {"fps", data.fps},
@@ -379,6 +491,16 @@ json provenance(const dataset::Dataset& data, const CaptureTrainSettings& tc, co
             {"threads", tc.threads},
             {"seed", tc.seed},
             {"validation", res.history}};
+  if (!opt.extra_train.empty()) {
+    json extra = json::array();
+    for (const auto* d : opt.extra_train) {
+      extra.push_back({{"dataset_dir", d->dir},
+                       {"dataset_manifest_sha256", d->manifest_sha256},
+                       {"train_windows", d->train.windows},
+                       {"frames", d->train.frames - d->train.frames % kFramesPerToken}});
+    }
+    t["extra_train"] = extra;
+  }
   if (!res.loss.empty()) t["train_loss_last_step"] = res.loss.back();
   return t;
 }
@@ -393,7 +515,7 @@ json architecture_of(json cfg) {
 
 CaptureTrainResult train_encoder(const EncoderConfig& cfg, const model::LoadedVqvae& vq, const dataset::Dataset& data,
                                  const CaptureTrainOptions& opt) {
-  check_dataset(data, "train_encoder");
+  check_dataset(data, opt, "train_encoder");
   if (opt.out_dir.empty()) throw std::invalid_argument("train_encoder: out_dir is empty");
   if (!vq.model) throw std::invalid_argument("train_encoder: no VQ-VAE");
   auto& vqvae = *vq.model;
@@ -426,7 +548,7 @@ CaptureTrainResult train_encoder(const EncoderConfig& cfg, const model::LoadedVq
     }
   }
   const bool noisy = tc.noisy_input && !data.train.imu_noisy.empty();
-  const SplitTensors tr = split_tensors(data.train, noisy, mean, stdv, "train");
+  const std::vector<SplitTensors> pools = training_pools(data, opt, noisy, mean, stdv);
   const SplitTensors va = split_tensors(data.val, false, mean, stdv, "val");
   const int64_t k = vqvae.codebook_size();
 
@@ -438,9 +560,14 @@ CaptureTrainResult train_encoder(const EncoderConfig& cfg, const model::LoadedVq
     return torch::cat(out).contiguous();
   };
   const auto t_codes = Clock::now();
-  const at::Tensor codes_tr = encode_all(tr.features);
+  std::vector<at::Tensor> codes_tr;
+  int64_t n_train = 0;
+  for (const auto& p : pools) {
+    codes_tr.push_back(encode_all(p.features));
+    n_train += p.windows();
+  }
   const at::Tensor codes_va = va.windows() > 0 ? encode_all(va.features) : at::Tensor();
-  log->info("GT codes of {} train + {} val windows in {:.1f} s", tr.windows(), va.windows(),
+  log->info("GT codes of {} train + {} val windows in {:.1f} s", n_train, va.windows(),
             std::chrono::duration<double>(Clock::now() - t_codes).count());
 
   auto enc = MultiModalEncoder(cfg, k);
@@ -458,10 +585,11 @@ CaptureTrainResult train_encoder(const EncoderConfig& cfg, const model::LoadedVq
   encoder_config_to_json(cfg, cj);
   hooks.architecture = architecture_of(cj);
   hooks.architecture["codebook_size"] = k;
-  hooks.step = [&](const at::Tensor& idx, const at::Tensor& active) {
+  hooks.step = [&](size_t pool, const at::Tensor& idx, const at::Tensor& active) {
+    const SplitTensors& tr = pools[pool];
     const auto tokens = build_imu_tokens(tr.imu.index_select(0, idx), active);
     const auto logits = enc->forward(tokens);  // [B, 6, S, K]
-    const auto codes = codes_tr.index_select(0, idx);
+    const auto codes = codes_tr[pool].index_select(0, idx);
     const auto ce = torch::nn::functional::cross_entropy(logits.reshape({-1, k}), codes.reshape({-1}));
     StepResult r;
     r.loss = ce;
@@ -523,7 +651,7 @@ CaptureTrainResult train_encoder(const EncoderConfig& cfg, const model::LoadedVq
 
   CaptureTrainResult res;
   int64_t epoch_steps = 1;
-  run_loop(tc, hooks, tr.windows(), opt, *log, resuming, res, epoch_steps);
+  run_loop(tc, hooks, pool_windows(pools), pool_frames(pools), opt, *log, resuming, res, epoch_steps);
   enc->eval();
   if (!res.finished) {
     auto m = std::make_shared<CaptureModel>();
@@ -537,7 +665,7 @@ CaptureTrainResult train_encoder(const EncoderConfig& cfg, const model::LoadedVq
     res.model = m;
     return res;
   }
-  json training = provenance(data, tc, res, epoch_steps, tr.imu.size(1), noisy);
+  json training = provenance(data, opt, tc, res, epoch_steps, pools[0].imu.size(1), noisy);
   training["final"] = val_json(res.val, true);
   training["loss"] = to_string(cfg.loss);
   training["lambda"] = cfg.lambda;
@@ -551,7 +679,7 @@ CaptureTrainResult train_encoder(const EncoderConfig& cfg, const model::LoadedVq
 
 CaptureTrainResult train_baseline(const BaselineConfig& cfg, const dataset::Dataset& data,
                                   const CaptureTrainOptions& opt) {
-  check_dataset(data, "train_baseline");
+  check_dataset(data, opt, "train_baseline");
   if (opt.out_dir.empty()) throw std::invalid_argument("train_baseline: out_dir is empty");
   const auto& tc = cfg.train;
   fs::create_directories(opt.out_dir);
@@ -566,7 +694,7 @@ CaptureTrainResult train_baseline(const BaselineConfig& cfg, const dataset::Data
   const auto stdv = torch::from_blob(const_cast<float*>(data.std.data()), {263}, torch::kFloat).clone();
   if (!(stdv > 0).all().item<bool>()) throw std::invalid_argument("train_baseline: the dataset's std must be > 0");
   const bool noisy = tc.noisy_input && !data.train.imu_noisy.empty();
-  const SplitTensors tr = split_tensors(data.train, noisy, mean, stdv, "train");
+  const std::vector<SplitTensors> pools = training_pools(data, opt, noisy, mean, stdv);
   const SplitTensors va = split_tensors(data.val, false, mean, stdv, "val");
 
   auto net = ImuPoserBaseline(cfg);
@@ -582,7 +710,8 @@ CaptureTrainResult train_baseline(const BaselineConfig& cfg, const dataset::Data
   baseline_config_to_json(cfg, cj);
   hooks.architecture = architecture_of(cj);
   hooks.architecture.erase("joint_loss_weight");
-  hooks.step = [&](const at::Tensor& idx, const at::Tensor& active) {
+  hooks.step = [&](size_t pool, const at::Tensor& idx, const at::Tensor& active) {
+    const SplitTensors& tr = pools[pool];
     const auto pred = net->forward(build_baseline_inputs(tr.imu.index_select(0, idx), active));
     const auto mse = torch::mse_loss(pred, tr.features.index_select(0, idx));
     StepResult r;
@@ -625,7 +754,7 @@ CaptureTrainResult train_baseline(const BaselineConfig& cfg, const dataset::Data
 
   CaptureTrainResult res;
   int64_t epoch_steps = 1;
-  run_loop(tc, hooks, tr.windows(), opt, *log, resuming, res, epoch_steps);
+  run_loop(tc, hooks, pool_windows(pools), pool_frames(pools), opt, *log, resuming, res, epoch_steps);
   net->eval();
   if (!res.finished) {
     auto m = std::make_shared<CaptureModel>();
@@ -637,7 +766,7 @@ CaptureTrainResult train_baseline(const BaselineConfig& cfg, const dataset::Data
     res.model = m;
     return res;
   }
-  json training = provenance(data, tc, res, epoch_steps, tr.imu.size(1), noisy);
+  json training = provenance(data, opt, tc, res, epoch_steps, pools[0].imu.size(1), noisy);
   training["final"] = val_json(res.val, false);
   save_baseline_model(opt.out_dir, *net, mean, stdv, training);
   if (!opt.keep_checkpoint) fs::remove_all(ckpt.dir);

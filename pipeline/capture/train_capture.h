@@ -25,6 +25,11 @@ struct CaptureTrainOptions {
   int stop_at_step = 0;          // > 0: checkpoint and return unfinished once this step is reached
   bool keep_checkpoint = false;  // keep out_dir/checkpoint after a finished run
   bool console = true;           // progress lines on stdout too (always in out_dir/train.log)
+  // More training windows: the train splits of these datasets join the main one's (their val splits are not
+  // used). They may have another window length: each dataset is a pool of its own (a batch is one tensor),
+  // and every step draws its batch from one pool with probability proportional to the pool's frames. Their training subjects must not be
+  // among the main dataset's validation subjects. Not owned; they outlive the call.
+  std::vector<const dataset::Dataset*> extra_train;
 };
 
 // Validation on the val split, each window under one setup of a fixed schedule (window w gets setup
@@ -46,6 +51,7 @@ struct CaptureTrainResult {
   double seconds = 0;                   // this call's wall time
   double steps_per_s = 0;               // this call's steps / seconds (validation excluded)
   std::vector<double> loss;             // total loss of every step of this call
+  std::vector<int64_t> pool_steps;      // steps of this call drawn from each training pool (main, then extra)
   CaptureValMetrics val;                // the last validation (windows 0 without a val split)
   nlohmann::json history = nlohmann::json::array();  // every validation of this call
 };
