@@ -21,6 +21,7 @@ struct EvalArgs {
   std::string model, data, json, dump, split = "val", setups = "all", noise = "off", decoding = "argmax";
   int64_t max_windows = 0;
   int threads = 2;
+  bool continuous = false;  // recon: bypass the quantiser
 };
 
 const dataset::Split& pick_split(const dataset::Dataset& d, const std::string& name) {
@@ -42,6 +43,7 @@ int run_recon(const EvalArgs& a) {
   capture::ReconEvalOptions opt;
   opt.max_windows = a.max_windows;
   opt.dump_dir = a.dump;
+  opt.continuous_latents = a.continuous;
   const auto rep = capture::evaluate_reconstruction(*vq.model, vq.mean, vq.std, pick_split(d, a.split), d.descriptions,
                                                     d.fps, opt);
   std::cout << rep.to_markdown();
@@ -84,6 +86,8 @@ void add_eval_command(CLI::App& app, int& rc) {
   auto args = std::make_shared<EvalArgs>();
   auto* recon = ev->add_subcommand("recon", "VQ-VAE reconstruction accuracy, overall and per description");
   common_options(recon, *args);
+  recon->add_flag("--continuous", args->continuous,
+                  "Diagnostic: decode the continuous latents, bypassing the quantiser (the codebook's share of the error)");
   recon->callback([args, &rc] { rc = run_recon(*args); });
   auto* cap = ev->add_subcommand("capture", "Capture accuracy per IMU setup (the seed's Table 5 layout)");
   common_options(cap, *args);

@@ -181,4 +181,23 @@ TEST_CASE("VQ-VAE reconstruction evaluation: overall and per description", "[eva
   const auto r = model::reconstruct(*vq.model, x);
   const auto mse = torch::mse_loss(r, x).item<double>();
   CHECK(rep.overall.feature_mse == Approx(mse).epsilon(1e-3));
+
+  // The JSON layout of issue 4: headline metrics at the top, descriptions keyed by name.
+  const auto j = rep.to_json();
+  CHECK(j.at("mpjpe_mm").get<double>() == rep.overall.mpjpe_mm);
+  CHECK(j.at("pa_mpjpe_mm").get<double>() == rep.overall.pa_mpjpe_mm);
+  CHECK(j.at("jitter_km_s3").get<double>() == rep.overall.jitter_km_s3);
+  CHECK(j.at("latents") == "codes");
+  CHECK(j.at("per_description").at("waving").at("windows") == rep.per_description[1].windows);
+
+  // The quantiser-bypass diagnostic decodes the continuous latents.
+  ReconEvalOptions bypass;
+  bypass.batch = 4;
+  bypass.continuous_latents = true;
+  const auto rc = evaluate_reconstruction(*vq.model, vq.mean, vq.std, ds.val, ds.descriptions, 30.0, bypass);
+  torch::NoGradGuard ng;
+  const auto rl = vq.model->decode_latents(vq.model->encode_latents(x));
+  CHECK(rc.overall.feature_mse == Approx(torch::mse_loss(rl, x).item<double>()).epsilon(1e-3));
+  CHECK(rc.overall.feature_mse != rep.overall.feature_mse);
+  CHECK(rc.to_json().at("latents") == "continuous");
 }

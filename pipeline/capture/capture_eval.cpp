@@ -235,19 +235,26 @@ CaptureReport evaluate_capture(CaptureModel& model, const dataset::Split& split,
 }
 
 json ReconReport::to_json() const {
-  json j = {{"fps", fps},
+  // The headline metrics at the top level (issue 4's layout), every metric under "overall", and one entry
+  // per description keyed by its name.
+  json j = {{"mpjpe_mm", overall.mpjpe_mm},
+            {"pa_mpjpe_mm", overall.pa_mpjpe_mm},
+            {"jitter_km_s3", overall.jitter_km_s3},
+            {"fps", fps},
             {"windows", windows},
             {"frames", frames},
             {"seconds", seconds},
+            {"latents", continuous_latents ? "continuous" : "codes"},
             {"overall", capture::to_json(overall)},
             {"codes_used", codes_used},
-            {"per_description", json::array()}};
-  for (const auto& d : per_description) j["per_description"].push_back(capture::to_json(d));
+            {"per_description", json::object()}};
+  for (const auto& d : per_description) j["per_description"][d.name] = capture::to_json(d);
   return j;
 }
 
 std::string ReconReport::to_markdown() const {
-  std::string out = fmt::format("VQ-VAE reconstruction on {} windows x {} frames at {} fps\n\n", windows, frames, fps);
+  std::string out = fmt::format("VQ-VAE reconstruction on {} windows x {} frames at {} fps{}\n\n", windows, frames, fps,
+                                continuous_latents ? ", decoded from the continuous latents (quantiser bypassed)" : "");
   out += "| description | MPJPE mm | PA-MPJPE mm | global mm | jitter km/s^3 | GT jitter km/s^3 | root drift m/s | windows |\n"
          "| --- | --- | --- | --- | --- | --- | --- | --- |\n";
   out += row(overall);
@@ -289,7 +296,7 @@ ReconReport evaluate_reconstruction(model::VqvaeImpl& vqvae, const at::Tensor& m
     const auto idx = torch::tensor(ids, torch::kLong);
     const auto x = model::normalise_features(v.features.index_select(0, idx), mean, stdv);
     const auto codes = vqvae.encode(x);  // [B, P, T']
-    const auto recon = vqvae.decode_indices(codes);
+    const auto recon = opt.continuous_latents ? vqvae.decode_latents(vqvae.encode_latents(x)) : vqvae.decode_indices(codes);
     for (int p = 0; p < vqvae.num_parts(); ++p) {
       const auto c = codes.select(1, p).contiguous().to(torch::kLong);
       const int64_t* cp = c.data_ptr<int64_t>();
@@ -316,6 +323,7 @@ ReconReport evaluate_reconstruction(model::VqvaeImpl& vqvae, const at::Tensor& m
 
   ReconReport rep;
   rep.fps = fps;
+  rep.continuous_latents = opt.continuous_latents;
   rep.windows = static_cast<int64_t>(windows.size());
   rep.frames = v.frames;
   rep.overall = summarise(all, "all windows", rep.windows);

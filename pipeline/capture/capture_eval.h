@@ -86,6 +86,9 @@ struct ReconEvalOptions {
   int64_t batch = 64;
   int64_t max_windows = 0;  // > 0: an evenly spaced subset
   std::string dump_dir;     // non-empty: one dump named "recon"
+  // Diagnostic: decode the encoder's continuous latents, bypassing the quantiser, to split the error between
+  // the codebook and the convolutional autoencoder around it.
+  bool continuous_latents = false;
 };
 struct ReconReport {
   double fps = 0;
@@ -95,6 +98,7 @@ struct ReconReport {
   PoseSummary overall;
   std::vector<PoseSummary> per_description;  // sorted by description id; name = the description
   std::vector<double> codes_used;            // per part: distinct codes used / codebook size
+  bool continuous_latents = false;           // decoded without the quantiser (ReconEvalOptions)
   nlohmann::json to_json() const;
   std::string to_markdown() const;
 };
