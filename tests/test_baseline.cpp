@@ -89,8 +89,7 @@ TEST_CASE("train_baseline writes a flat model directory that loads in one call",
 
 TEST_CASE("the baseline trains on the same extra pools as the encoder", "[baseline]") {
   const auto ds = test::synthetic_dataset(8, 4, 16);
-  auto extra = test::synthetic_dataset(12, 0, 8);
-  extra.train.subject.assign(12, "another-subject");
+  const auto extra = test::synthetic_extra_dataset(12, 8);
   auto cfg = tiny_baseline();
   cfg.train.steps = 10;
   CaptureTrainOptions opt;

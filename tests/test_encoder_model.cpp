@@ -167,6 +167,7 @@ TEST_CASE("encoder configs: presets load, unknown keys and bad values are reject
   CHECK_THROWS_WITH(parse_encoder_config("d_model: 30\nheads: 4\n", "x.yaml"), Catch::Contains("heads"));
   CHECK_THROWS_WITH(parse_encoder_config("loss: joint\n", "x.yaml"), Catch::Contains("loss"));
   CHECK_THROWS_WITH(parse_encoder_config("recon_latents: soft\n", "x.yaml"), Catch::Contains("recon_latents"));
+  CHECK_THROWS_WITH(parse_encoder_config("joint_loss_weight: -1\n", "x.yaml"), Catch::Contains("joint_loss_weight"));
   CHECK_THROWS_WITH(parse_encoder_config("train:\n  setups: H,XX\n", "x.yaml"), Catch::Contains("train.setups"));
   CHECK_THROWS_WITH(parse_encoder_config("train:\n  lrate: 1\n", "x.yaml"), Catch::Contains("lrate"));
   CHECK_THROWS_WITH(parse_baseline_config("hidden: 0\n", "b.yaml"), Catch::Contains("hidden"));
@@ -176,11 +177,13 @@ TEST_CASE("encoder configs: presets load, unknown keys and bad values are reject
   c.loss = EncoderLoss::kPaper;
   c.lambda = 0.001;
   c.recon_latents = "expected";
+  c.joint_loss_weight = 40.0;
   c.train.setups = "H,LW+RW";
   const auto back = parse_encoder_config(encoder_config_to_yaml(c));
   CHECK(encoder_config_to_yaml(back) == encoder_config_to_yaml(c));
   CHECK(back.loss == EncoderLoss::kPaper);
   CHECK(back.recon_latents == "expected");
+  CHECK(back.joint_loss_weight == 40.0);
   auto b = base;
   b.joint_loss_weight = 0.25;
   CHECK(baseline_config_to_yaml(parse_baseline_config(baseline_config_to_yaml(b))) == baseline_config_to_yaml(b));

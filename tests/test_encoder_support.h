@@ -68,6 +68,14 @@ inline dataset::Dataset synthetic_dataset(int64_t train_windows, int64_t val_win
   return d;
 }
 
+// A train-only dataset for --extra-data: windows of another length, of a subject no synthetic_dataset validates on.
+inline dataset::Dataset synthetic_extra_dataset(int64_t train_windows, int64_t frames, bool noisy = true) {
+  auto d = synthetic_dataset(train_windows, 0, frames, noisy);
+  d.dir = "<synthetic-extra>";
+  d.train.subject.assign(static_cast<size_t>(train_windows), "another-subject");
+  return d;
+}
+
 // A tiny part VQ-VAE whose codebooks are initialised from `features` (normalised), in eval mode.
 inline model::LoadedVqvae tiny_vqvae(const at::Tensor& features, uint64_t seed = 5) {
   torch::manual_seed(seed);

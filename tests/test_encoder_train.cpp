@@ -147,13 +147,25 @@ TEST_CASE("the paper's loss (CE + lambda x joint error in mm) trains too", "[tra
   const std::string text((std::istreambuf_iterator<char>(log)), std::istreambuf_iterator<char>());
   CHECK(text.find("joint_mm") != std::string::npos);
   CHECK(text.find("2 setups") != std::string::npos);
+
+  // The root-relative joint term (joint_loss_weight) adds to the loss and is logged.
+  cfg.loss = EncoderLoss::kCode;
+  cfg.lambda = 1.0;
+  opt.out_dir = test::temp_dir("encoder_train_joint_a").string();
+  const auto without = train_encoder(cfg, vq, ds, opt);
+  cfg.joint_loss_weight = 40.0;
+  opt.out_dir = test::temp_dir("encoder_train_joint_b").string();
+  const auto with = train_encoder(cfg, vq, ds, opt);
+  CHECK(with.loss.front() > without.loss.front());  // same first batch, one more non-negative term
+  CHECK(with.model->info["training"]["joint_loss_weight"] == 40.0);
+  std::ifstream log_b((fs::path(opt.out_dir) / "train.log").string());
+  const std::string text_b((std::istreambuf_iterator<char>(log_b)), std::istreambuf_iterator<char>());
+  CHECK(text_b.find(" joint ") != std::string::npos);
 }
 
 TEST_CASE("extra training datasets of another window length join as pools, resume exactly and never leak", "[train]") {
   const auto ds = test::synthetic_dataset(8, 4, 16);
-  auto extra = test::synthetic_dataset(12, 0, 8);
-  extra.dir = "<synthetic-short>";
-  extra.train.subject.assign(12, "another-subject");
+  const auto extra = test::synthetic_extra_dataset(12, 8);
   const auto vq = test::tiny_vqvae(test::features_of(ds.train));
   auto cfg = tiny_config();
   cfg.train.steps = 12;
@@ -193,8 +205,7 @@ TEST_CASE("extra training datasets of another window length join as pools, resum
   leaky.train.subject[3] = "synthetic";  // the main dataset's val subject
   opt.extra_train = {&leaky};
   CHECK_THROWS_WITH(train_encoder(cfg, vq, ds, opt), Catch::Contains("subject 'synthetic'"));
-  auto clean_only = test::synthetic_dataset(12, 0, 8, /*noisy=*/false);
-  clean_only.train.subject.assign(12, "another-subject");
+  const auto clean_only = test::synthetic_extra_dataset(12, 8, /*noisy=*/false);
   opt.extra_train = {&clean_only};
   CHECK_THROWS_WITH(train_encoder(cfg, vq, ds, opt), Catch::Contains("without noisy IMUs"));
 }

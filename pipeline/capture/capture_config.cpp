@@ -134,6 +134,8 @@ EncoderConfig read_encoder_config(core::ConfigReader& r, const EncoderConfig& ba
   r.get("recon_latents", c.recon_latents);
   r.check(c.recon_latents == "gumbel" || c.recon_latents == "expected", "recon_latents",
           "must be 'gumbel' or 'expected', got '" + c.recon_latents + "'");
+  r.get("joint_loss_weight", c.joint_loss_weight);
+  r.check(c.joint_loss_weight >= 0, "joint_loss_weight", "must be >= 0");
   c.train = read_train(r.child("train"), c.train);
   r.finish();
   return c;
@@ -171,6 +173,7 @@ std::string encoder_config_to_yaml(const EncoderConfig& c) {
   e << YAML::Key << "loss" << YAML::Value << to_string(c.loss);
   e << YAML::Key << "lambda" << YAML::Value << c.lambda;
   e << YAML::Key << "recon_latents" << YAML::Value << c.recon_latents;
+  e << YAML::Key << "joint_loss_weight" << YAML::Value << c.joint_loss_weight;
   emit_train(e, c.train);
   e << YAML::EndMap;
   return std::string(e.c_str()) + "\n";
@@ -200,6 +203,7 @@ void encoder_config_to_json(const EncoderConfig& c, nlohmann::json& j) {
        {"loss", to_string(c.loss)},
        {"lambda", c.lambda},
        {"recon_latents", c.recon_latents},
+       {"joint_loss_weight", c.joint_loss_weight},
        {"train", train_json(c.train)}};
 }
 

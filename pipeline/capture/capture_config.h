@@ -55,6 +55,9 @@ struct EncoderConfig {
   // How the reconstruction term turns logits into decoder latents: "gumbel" (hard Gumbel-softmax, straight-through;
   // the paper and the code) or "expected" (the softmax-weighted codebook mean, the daemon's decoding at run time).
   std::string recon_latents = "gumbel";
+  // x MSE of root-relative joints (m) from recover_from_ric(decoded), beside the CE and the reconstruction
+  // term, as in the VQ-VAE's and the baseline's losses (0 = off, as in the code release).
+  double joint_loss_weight = 0.0;
   CaptureTrainSettings train;
 };
 

@@ -573,10 +573,10 @@ CaptureTrainResult train_encoder(const EncoderConfig& cfg, const model::LoadedVq
   auto enc = MultiModalEncoder(cfg, k);
   const bool paper_loss = cfg.loss == EncoderLoss::kPaper;
   log->info("encoder '{}': {} parameters (d {} x {} layers, width2 {} x {} layers, K {}, slot embedding {}); loss {} "
-            "lambda {} through {} latents; VQ-VAE {} ({}); inputs {}",
+            "lambda {} through {} latents, joint loss weight {}; VQ-VAE {} ({}); inputs {}",
             cfg.name, enc->parameter_count(), cfg.d_model, cfg.layers1, cfg.width2, cfg.layers2, k,
-            cfg.slot_embedding ? "on" : "off", to_string(cfg.loss), cfg.lambda, cfg.recon_latents, vq.dir, vqvae.kind(),
-            noisy ? "imu_noisy" : "imu");
+            cfg.slot_embedding ? "on" : "off", to_string(cfg.loss), cfg.lambda, cfg.recon_latents,
+            cfg.joint_loss_weight, vq.dir, vqvae.kind(), noisy ? "imu_noisy" : "imu");
 
   TrainHooks hooks;
   hooks.kind = "encoder";
@@ -594,7 +594,7 @@ CaptureTrainResult train_encoder(const EncoderConfig& cfg, const model::LoadedVq
     StepResult r;
     r.loss = ce;
     r.terms.emplace_back("ce", ce.item<double>());
-    if (cfg.lambda > 0) {
+    if (cfg.lambda > 0 || cfg.joint_loss_weight > 0) {
       const auto weights = cfg.recon_latents == "expected" ? torch::softmax(logits, -1)
                                                            : gumbel_softmax_hard(logits, cfg.gumbel_tau);
       const auto latents = codes_to_latents(weights, vqvae);
@@ -608,6 +608,12 @@ CaptureTrainResult train_encoder(const EncoderConfig& cfg, const model::LoadedVq
       }
       r.loss = ce + cfg.lambda * recon;
       r.terms.emplace_back(paper_loss ? "joint_mm" : "recon", recon.item<double>());
+      if (cfg.joint_loss_weight > 0) {
+        const auto jp = model::root_relative(model::recover_from_ric(model::denormalise_features(decoded, mean, stdv)));
+        const auto joint = torch::mse_loss(jp, model::root_relative(tr.joints.index_select(0, idx)));
+        r.loss = r.loss + cfg.joint_loss_weight * joint;
+        r.terms.emplace_back("joint", joint.item<double>());
+      }
     }
     torch::NoGradGuard ng;
     r.terms.emplace_back("acc", (logits.argmax(-1) == codes).to(torch::kFloat).mean().item<double>());
@@ -669,6 +675,7 @@ CaptureTrainResult train_encoder(const EncoderConfig& cfg, const model::LoadedVq
   training["final"] = val_json(res.val, true);
   training["loss"] = to_string(cfg.loss);
   training["lambda"] = cfg.lambda;
+  training["joint_loss_weight"] = cfg.joint_loss_weight;
   save_encoder_model(opt.out_dir, *enc, vq, training);
   if (!opt.keep_checkpoint) fs::remove_all(ckpt.dir);
   log->info("finished {} steps in {} ({:.2f} steps/s); model written to {}", res.step, format_duration(res.seconds),
