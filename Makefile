@@ -30,17 +30,22 @@ data:
 demo: build
 	bash scripts/demo.sh $(BUILD_DIR)
 
-# Rebuilds models/default from ../shared/data (docs/RESULTS.md): two datasets (64-frame windows for the
-# VQ-VAE, 150-frame windows with noisy IMUs for the encoder), the cpu VQ-VAE, then the cpu encoder against
-# it. About 100 min on this 2-core machine (VQ-VAE 30, encoder 68); runs/model/ keeps the intermediate
+# Rebuilds models/default from ../shared/data (docs/RESULTS.md): three datasets (64-frame windows for the
+# VQ-VAE, the same with playback-speed copies, 150-frame windows with noisy IMUs for the encoder), the cpu
+# VQ-VAE and its warm-started second stage, then the cpu encoder against it on the 148- and 60-frame windows.
+# About 90 min on this 2-core machine (VQ-VAE 25 + 13, encoder about 45); runs/model/ keeps the intermediate
 # outputs (and their train.log).
 MODEL_RUN ?= runs/model
 model: build data
 	$(EGO4O) dataset build --input $(BUILD_DIR)/data --out $(MODEL_RUN)/ds64 --window 64 --stride 8 --val-stride 32 --threads 2
+	$(EGO4O) dataset build --input $(BUILD_DIR)/data --out $(MODEL_RUN)/ds64s --window 64 --stride 8 --val-stride 32 \
+	  --speeds 0.8,1,1.25 --threads 2
 	$(EGO4O) dataset build --input $(BUILD_DIR)/data --out $(MODEL_RUN)/ds150 --stride 10 --val-stride 30 --threads 2
-	$(EGO4O) train vqvae --config configs/model/vqvae-cpu.yaml --data $(MODEL_RUN)/ds64 --out $(MODEL_RUN)/vqvae --threads 1
+	$(EGO4O) train vqvae --config configs/model/vqvae-cpu.yaml --data $(MODEL_RUN)/ds64 --out $(MODEL_RUN)/vqvae-stage1 --threads 1
+	$(EGO4O) train vqvae --config configs/model/vqvae-cpu-continue.yaml --init $(MODEL_RUN)/vqvae-stage1 \
+	  --data $(MODEL_RUN)/ds64s --out $(MODEL_RUN)/vqvae --threads 1
 	$(EGO4O) train encoder --config configs/model/encoder-cpu.yaml --vqvae $(MODEL_RUN)/vqvae --data $(MODEL_RUN)/ds150 \
-	  --out $(MODEL_RUN)/default --threads 1
+	  --extra-data $(MODEL_RUN)/ds64s --out $(MODEL_RUN)/default --threads 1
 	rm -rf models/default && mkdir -p models && cp -r $(MODEL_RUN)/default models/default
 
 format:

@@ -6,12 +6,12 @@ hidden: 192                     # IMUPoser has 512; 192 gives the same training 
 layers: 2
 bidirectional: true
 input_dropout: 0.2
-joint_loss_weight: 1.0          # x MSE of root-relative joints (m), beside the MSE of normalised features
+joint_loss_weight: 40.0         # x MSE of root-relative joints (m), beside the MSE of normalised features; tuned: 40 beat 1 by 13 mm at 800 steps (docs/RESULTS.md)
 train:
   lr: 3.0e-4                    # IMUPoser
   batch: 16
   epochs: 0
-  steps: 3200
+  steps: 6400
   seed: 1234
   setups: train
   noisy_input: true

@@ -1,5 +1,5 @@
-# Multi-modal encoder sized to train on a 2-core CPU in about an hour (3200 steps, ~1 step/s with 1 thread), against
-# configs/model/vqvae-cpu.yaml (K = 256 codes per part). Same architecture as encoder-paper.yaml: narrower, 2 + 2 layers.
+# Multi-modal encoder sized to train on a 2-core CPU in under an hour (6400 steps, ~2-3 steps/s with 1 thread on the
+# mixed 148- and 60-frame windows of `make model`), against configs/model/vqvae-cpu.yaml (K = 256 codes per part). Same architecture as encoder-paper.yaml: narrower, 2 + 2 layers.
 name: cpu
 d_model: 128
 heads: 4
@@ -18,11 +18,12 @@ gumbel_tau: 1.0
 loss: code
 lambda: 10.0                    # x feature MSE through the decoder; measured 1 / 10 and the paper's form (docs/RESULTS.md)
 recon_latents: gumbel           # the paper's hard Gumbel; 'expected' measured level at 800 steps, worse with argmax
+joint_loss_weight: 400.0        # x root-relative joint MSE (m^2), 40x the feature term's weight as in the baseline; measured (docs/RESULTS.md)
 train:
   lr: 3.0e-4                    # higher than the paper's 1e-4: a short run
   batch: 16
   epochs: 0
-  steps: 3200                   # the budget; configs/model/baseline-cpu.yaml gets the same steps x batch
+  steps: 6400                   # the budget; configs/model/baseline-cpu.yaml gets the same steps x batch
   seed: 1234
   setups: train
   noisy_input: true
