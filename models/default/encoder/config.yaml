@@ -17,11 +17,12 @@ gumbel_tau: 1
 loss: code
 lambda: 10
 recon_latents: gumbel
+joint_loss_weight: 400
 train:
   lr: 0.00029999999999999997
   batch: 16
   epochs: 0
-  steps: 3200
+  steps: 6400
   seed: 1234
   setups: train
   noisy_input: true

@@ -14,12 +14,14 @@ ema_decay: 0.98999999999999999
 commit_beta: 1
 train:
   lr: 0.00050000000000000001
+  lr_schedule: cosine
+  lr_min: 0
   batch: 64
-  steps: 8000
+  steps: 4000
   joint_loss_weight: 40
   seed: 1234
   checkpoint_every: 1000
   log_every: 25
-  val_every: 1000
+  val_every: 500
   val_max_windows: 1024
   threads: 1
