@@ -302,18 +302,23 @@ json val_json(const CaptureValMetrics& v, bool encoder) {
   return j;
 }
 
-// The shared loop over the training pools (`pool_windows` / `pool_frames`: windows and frames per window of
-// each). Returns with res.step / finished / loss / val / history filled; the caller writes the model.
-void run_loop(const CaptureTrainSettings& tc, TrainHooks& hooks, const std::vector<int64_t>& pool_windows,
-              const std::vector<int64_t>& pool_frames, const CaptureTrainOptions& opt, spdlog::logger& log,
-              bool resuming, CaptureTrainResult& res, int64_t& epoch_steps_out) {
+// The shared loop over the training pools (training_pools). Returns with res.step / finished / loss / val /
+// history filled; the caller writes the model.
+void run_loop(const CaptureTrainSettings& tc, TrainHooks& hooks, const std::vector<SplitTensors>& pools,
+              const CaptureTrainOptions& opt, spdlog::logger& log, bool resuming, CaptureTrainResult& res,
+              int64_t& epoch_steps_out) {
+  std::vector<int64_t> pool_windows, pool_frames;
   int64_t n_train = 0;
-  for (const int64_t n : pool_windows) n_train += n;
+  for (const auto& p : pools) {
+    pool_windows.push_back(p.windows());
+    pool_frames.push_back(p.imu.size(1));
+    n_train += p.windows();
+  }
   const int64_t batch = std::min<int64_t>(tc.batch, pool_windows[0]);
   if (batch < tc.batch) log.warn("batch {} exceeds the {} training windows; using {}", tc.batch, pool_windows[0], batch);
   PoolSampler sampler(pool_windows, pool_frames, batch, tc.seed);
-  res.pool_steps.assign(pool_windows.size(), 0);
-  for (size_t p = 0; pool_windows.size() > 1 && p < pool_windows.size(); ++p) {
+  res.pool_steps.assign(pools.size(), 0);
+  for (size_t p = 0; pools.size() > 1 && p < pools.size(); ++p) {
     log.info("training pool {}: {} windows of {} frames, drawn for {:.1f}% of the steps", p, pool_windows[p],
              pool_frames[p], 100.0 * sampler.share(p));
   }
@@ -461,18 +466,6 @@ std::vector<SplitTensors> training_pools(const dataset::Dataset& data, const Cap
   return pools;
 }
 
-std::vector<int64_t> pool_windows(const std::vector<SplitTensors>& pools) {
-  std::vector<int64_t> n;
-  for (const auto& p : pools) n.push_back(p.windows());
-  return n;
-}
-
-std::vector<int64_t> pool_frames(const std::vector<SplitTensors>& pools) {
-  std::vector<int64_t> n;
-  for (const auto& p : pools) n.push_back(p.imu.size(1));
-  return n;
-}
-
 json provenance(const dataset::Dataset& data, const CaptureTrainOptions& opt, const CaptureTrainSettings& tc,
                 const CaptureTrainResult& res, int64_t epoch_steps, int64_t frames, bool noisy_used) {
   json t = {{"dataset_manifest_sha256", data.manifest_sha256},
@@ -503,6 +496,11 @@ json provenance(const dataset::Dataset& data, const CaptureTrainOptions& opt, co
   }
   if (!res.loss.empty()) t["train_loss_last_step"] = res.loss.back();
   return t;
+}
+
+// The joint term of both models, as the VQ-VAE's: MSE (m²) of root-relative joints, predicted vs GT.
+at::Tensor root_relative_joint_mse(const at::Tensor& pred_joints, const at::Tensor& gt_joints) {
+  return torch::mse_loss(model::root_relative(pred_joints), model::root_relative(gt_joints));
 }
 
 json architecture_of(json cfg) {
@@ -599,18 +597,16 @@ CaptureTrainResult train_encoder(const EncoderConfig& cfg, const model::LoadedVq
                                                            : gumbel_softmax_hard(logits, cfg.gumbel_tau);
       const auto latents = codes_to_latents(weights, vqvae);
       const auto decoded = vqvae.decode_latents(latents);  // [B, T, 263] normalised
-      at::Tensor recon;
-      if (paper_loss) {
-        const auto joints = model::recover_from_ric(model::denormalise_features(decoded, mean, stdv));
-        recon = 1000.0 * (joints - tr.joints.index_select(0, idx)).norm(2, -1).mean();
-      } else {
-        recon = torch::mse_loss(decoded, tr.features.index_select(0, idx));
-      }
+      // The decoded joints once, for whichever terms use them.
+      const bool need_joints = paper_loss || cfg.joint_loss_weight > 0;
+      const auto joints = need_joints ? model::features_to_joints(decoded, mean, stdv) : at::Tensor();
+      const auto gt_joints = need_joints ? tr.joints.index_select(0, idx) : at::Tensor();
+      const auto recon = paper_loss ? 1000.0 * (joints - gt_joints).norm(2, -1).mean()
+                                    : torch::mse_loss(decoded, tr.features.index_select(0, idx));
       r.loss = ce + cfg.lambda * recon;
       r.terms.emplace_back(paper_loss ? "joint_mm" : "recon", recon.item<double>());
       if (cfg.joint_loss_weight > 0) {
-        const auto jp = model::root_relative(model::recover_from_ric(model::denormalise_features(decoded, mean, stdv)));
-        const auto joint = torch::mse_loss(jp, model::root_relative(tr.joints.index_select(0, idx)));
+        const auto joint = root_relative_joint_mse(joints, gt_joints);
         r.loss = r.loss + cfg.joint_loss_weight * joint;
         r.terms.emplace_back("joint", joint.item<double>());
       }
@@ -657,7 +653,7 @@ CaptureTrainResult train_encoder(const EncoderConfig& cfg, const model::LoadedVq
 
   CaptureTrainResult res;
   int64_t epoch_steps = 1;
-  run_loop(tc, hooks, pool_windows(pools), pool_frames(pools), opt, *log, resuming, res, epoch_steps);
+  run_loop(tc, hooks, pools, opt, *log, resuming, res, epoch_steps);
   enc->eval();
   if (!res.finished) {
     auto m = std::make_shared<CaptureModel>();
@@ -725,9 +721,8 @@ CaptureTrainResult train_baseline(const BaselineConfig& cfg, const dataset::Data
     r.loss = mse;
     r.terms.emplace_back("mse", mse.item<double>());
     if (jw > 0) {
-      const auto jp = model::root_relative(model::recover_from_ric(model::denormalise_features(pred, mean, stdv)));
-      const auto jg = model::root_relative(tr.joints.index_select(0, idx));
-      const auto joint = torch::mse_loss(jp, jg);
+      const auto joint =
+          root_relative_joint_mse(model::features_to_joints(pred, mean, stdv), tr.joints.index_select(0, idx));
       r.loss = mse + jw * joint;
       r.terms.emplace_back("joint", joint.item<double>());
     }
@@ -761,7 +756,7 @@ CaptureTrainResult train_baseline(const BaselineConfig& cfg, const dataset::Data
 
   CaptureTrainResult res;
   int64_t epoch_steps = 1;
-  run_loop(tc, hooks, pool_windows(pools), pool_frames(pools), opt, *log, resuming, res, epoch_steps);
+  run_loop(tc, hooks, pools, opt, *log, resuming, res, epoch_steps);
   net->eval();
   if (!res.finished) {
     auto m = std::make_shared<CaptureModel>();

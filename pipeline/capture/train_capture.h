@@ -27,8 +27,8 @@ struct CaptureTrainOptions {
   bool console = true;           // progress lines on stdout too (always in out_dir/train.log)
   // More training windows: the train splits of these datasets join the main one's (their val splits are not
   // used). They may have another window length: each dataset is a pool of its own (a batch is one tensor),
-  // and every step draws its batch from one pool with probability proportional to the pool's frames. Their training subjects must not be
-  // among the main dataset's validation subjects. Not owned; they outlive the call.
+  // and every step draws its batch from one pool with probability proportional to the pool's frames. Their
+  // training subjects must not be among the main dataset's validation subjects. Not owned; they outlive the call.
   std::vector<const dataset::Dataset*> extra_train;
 };
 
