@@ -171,6 +171,9 @@ TEST_CASE("encoder configs: presets load, unknown keys and bad values are reject
   CHECK_THROWS_WITH(parse_encoder_config("train:\n  setups: H,XX\n", "x.yaml"), Catch::Contains("train.setups"));
   CHECK_THROWS_WITH(parse_encoder_config("train:\n  lrate: 1\n", "x.yaml"), Catch::Contains("lrate"));
   CHECK_THROWS_WITH(parse_baseline_config("hidden: 0\n", "b.yaml"), Catch::Contains("hidden"));
+  CHECK_THROWS_WITH(parse_encoder_config("train:\n  lr_schedule: step\n", "x.yaml"), Catch::Contains("train.lr_schedule"));
+  CHECK_THROWS_WITH(parse_baseline_config("train:\n  lr: 1e-3\n  lr_min: 1e-2\n", "b.yaml"),
+                    Catch::Contains("train.lr_min"));
 
   auto c = cpu;
   c.slot_embedding = true;
@@ -179,11 +182,15 @@ TEST_CASE("encoder configs: presets load, unknown keys and bad values are reject
   c.recon_latents = "expected";
   c.joint_loss_weight = 40.0;
   c.train.setups = "H,LW+RW";
+  c.train.lr_schedule = "cosine";
+  c.train.lr_min = 1e-5;
   const auto back = parse_encoder_config(encoder_config_to_yaml(c));
   CHECK(encoder_config_to_yaml(back) == encoder_config_to_yaml(c));
   CHECK(back.loss == EncoderLoss::kPaper);
   CHECK(back.recon_latents == "expected");
   CHECK(back.joint_loss_weight == 40.0);
+  CHECK(back.train.lr_schedule == "cosine");
+  CHECK(back.train.lr_min == 1e-5);
   auto b = base;
   b.joint_loss_weight = 0.25;
   CHECK(baseline_config_to_yaml(parse_baseline_config(baseline_config_to_yaml(b))) == baseline_config_to_yaml(b));

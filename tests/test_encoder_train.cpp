@@ -32,6 +32,8 @@ EncoderConfig tiny_config() {
   c.train.batch = 4;
   c.train.steps = 6;
   c.train.lr = 1e-3;
+  c.train.lr_schedule = "cosine";  // the resume check then also pins the schedule to the step
+  c.train.lr_min = 1e-4;
   c.train.log_every = 2;
   c.train.val_every = 3;
   c.train.checkpoint_every = 0;
@@ -116,6 +118,21 @@ TEST_CASE("a stopped and resumed encoder run ends with the uninterrupted run's w
   const auto wa = weights(*full.model->encoder), wb = weights(*rest.model->encoder);
   REQUIRE(wa.size() == wb.size());
   for (size_t i = 0; i < wa.size(); ++i) CHECK(torch::equal(wa[i], wb[i]));
+
+  // The schedule is applied: lr_min == lr is the constant schedule, a decay ends elsewhere.
+  auto flat = tiny_config();
+  flat.train.lr_min = flat.train.lr;
+  auto constant = tiny_config();
+  constant.train.lr_schedule = "constant";
+  opt.resume = false;
+  opt.out_dir = test::temp_dir("encoder_train_flat").string();
+  const auto wf = weights(*train_encoder(flat, vq, ds, opt).model->encoder);
+  opt.out_dir = test::temp_dir("encoder_train_constant").string();
+  const auto wc = weights(*train_encoder(constant, vq, ds, opt).model->encoder);
+  for (size_t i = 0; i < wf.size(); ++i) CHECK(torch::equal(wf[i], wc[i]));
+  bool differs = false;
+  for (size_t i = 0; i < wa.size(); ++i) differs = differs || !torch::equal(wa[i], wc[i]);
+  CHECK(differs);
 
   // A checkpoint of another architecture is refused.
   opt.resume = true;

@@ -9,6 +9,7 @@
 
 #include "pipeline/capture/imu_setups.h"
 #include "pipeline/core/config.h"
+#include "pipeline/model/lr_schedule.h"
 
 namespace ego4o::capture {
 
@@ -34,6 +35,11 @@ void probability(core::ConfigReader& r, const std::string& key, double& v) {
 CaptureTrainSettings read_train(core::ConfigReader r, CaptureTrainSettings t) {
   r.get("lr", t.lr);
   r.check(t.lr > 0 && t.lr < 1, "lr", "must be in (0, 1)");
+  r.get("lr_schedule", t.lr_schedule);
+  r.check(model::is_lr_schedule(t.lr_schedule), "lr_schedule",
+          "must be 'constant' or 'cosine', got '" + t.lr_schedule + "'");
+  r.get("lr_min", t.lr_min);
+  r.check(t.lr_min >= 0 && t.lr_min <= t.lr, "lr_min", "must be in [0, lr]");
   positive(r, "batch", t.batch);
   non_negative(r, "epochs", t.epochs);
   non_negative(r, "steps", t.steps);
@@ -60,6 +66,8 @@ CaptureTrainSettings read_train(core::ConfigReader r, CaptureTrainSettings t) {
 void emit_train(YAML::Emitter& e, const CaptureTrainSettings& t) {
   e << YAML::Key << "train" << YAML::Value << YAML::BeginMap;
   e << YAML::Key << "lr" << YAML::Value << t.lr;
+  e << YAML::Key << "lr_schedule" << YAML::Value << t.lr_schedule;
+  e << YAML::Key << "lr_min" << YAML::Value << t.lr_min;
   e << YAML::Key << "batch" << YAML::Value << t.batch;
   e << YAML::Key << "epochs" << YAML::Value << t.epochs;
   e << YAML::Key << "steps" << YAML::Value << t.steps;
@@ -77,6 +85,8 @@ void emit_train(YAML::Emitter& e, const CaptureTrainSettings& t) {
 
 nlohmann::json train_json(const CaptureTrainSettings& t) {
   return {{"lr", t.lr},
+          {"lr_schedule", t.lr_schedule},
+          {"lr_min", t.lr_min},
           {"batch", t.batch},
           {"epochs", t.epochs},
           {"steps", t.steps},

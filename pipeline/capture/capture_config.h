@@ -13,7 +13,9 @@ namespace ego4o::capture {
 
 // Shared by both trainers, so that the peer baseline gets the same data, subsets and budget.
 struct CaptureTrainSettings {
-  double lr = 1e-4;             // Adam, constant (ego4o-code.md §2; the baseline preset uses IMUPoser's 3e-4)
+  double lr = 1e-4;             // Adam (ego4o-code.md §2: constant; the baseline preset uses IMUPoser's 3e-4)
+  std::string lr_schedule = "constant";  // or "cosine": lr -> lr_min over the run's total steps (model/lr_schedule.h)
+  double lr_min = 0.0;
   int batch = 128;
   int epochs = 25;              // used when steps == 0; an epoch = floor(train windows / batch) steps
   int steps = 0;                // optimiser steps; > 0 overrides epochs

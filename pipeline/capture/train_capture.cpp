@@ -20,6 +20,7 @@
 #include "pipeline/capture/imu_setups.h"
 #include "pipeline/capture/inputs.h"
 #include "pipeline/dataset/dataset.h"
+#include "pipeline/model/lr_schedule.h"
 #include "pipeline/model/recover.h"
 #include "pipeline/model/vqvae.h"
 #include "pipeline/model/vqvae_io.h"
@@ -337,8 +338,8 @@ void run_loop(const CaptureTrainSettings& tc, TrainHooks& hooks, const std::vect
     step = ckpt.load(*hooks.module, adam, sampler, setups, hooks);
     log.info("resumed from {} at step {}", ckpt.dir.string(), step);
   }
-  log.info("{} steps ({} per epoch of {} windows, batch {}), lr {}, {} setups drawn uniformly, threads {}", total,
-           epoch_steps, n_train, batch, tc.lr, setups.size(), tc.threads);
+  log.info("{} steps ({} per epoch of {} windows, batch {}), lr {} ({}), {} setups drawn uniformly, threads {}", total,
+           epoch_steps, n_train, batch, tc.lr, tc.lr_schedule, setups.size(), tc.threads);
 
   const auto t_start = Clock::now();
   double val_seconds = 0;
@@ -378,6 +379,9 @@ void run_loop(const CaptureTrainSettings& tc, TrainHooks& hooks, const std::vect
     const auto idx = torch::tensor(idx_v, torch::kLong);
     const auto active = mask_tensor(setups.draw(idx_v.size()));
     hooks.module->train();
+    // A function of the step alone, so a resumed run follows the uninterrupted run's schedule.
+    const double lr = model::scheduled_lr(tc.lr_schedule, tc.lr, tc.lr_min, step, total);
+    for (auto& g : adam.param_groups()) static_cast<torch::optim::AdamOptions&>(g.options()).lr(lr);
     StepResult r = hooks.step(pool, idx, active);
     adam.zero_grad();
     r.loss.backward();
@@ -400,8 +404,8 @@ void run_loop(const CaptureTrainSettings& tc, TrainHooks& hooks, const std::vect
       const double rate = dt > 0 ? (step - step_last) / dt : 0;
       std::string terms;
       for (const auto& [k, v] : acc_terms) terms += fmt::format(" {} {:.4f}", k, v / acc_n);
-      log.info("step {}/{} epoch {:.2f} loss {:.4f}{} {:.2f} steps/s eta {}", step, total,
-               static_cast<double>(step) / epoch_steps, acc_loss / acc_n, terms, rate,
+      log.info("step {}/{} epoch {:.2f} loss {:.4f}{} lr {:.3g} {:.2f} steps/s eta {}", step, total,
+               static_cast<double>(step) / epoch_steps, acc_loss / acc_n, terms, lr, rate,
                format_duration(rate > 0 ? (total - step) / rate : -1));
       t_last = now;
       val_since_last = 0;
