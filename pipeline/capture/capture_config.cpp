@@ -35,11 +35,7 @@ void probability(core::ConfigReader& r, const std::string& key, double& v) {
 CaptureTrainSettings read_train(core::ConfigReader r, CaptureTrainSettings t) {
   r.get("lr", t.lr);
   r.check(t.lr > 0 && t.lr < 1, "lr", "must be in (0, 1)");
-  r.get("lr_schedule", t.lr_schedule);
-  r.check(model::is_lr_schedule(t.lr_schedule), "lr_schedule",
-          "must be 'constant' or 'cosine', got '" + t.lr_schedule + "'");
-  r.get("lr_min", t.lr_min);
-  r.check(t.lr_min >= 0 && t.lr_min <= t.lr, "lr_min", "must be in [0, lr]");
+  model::read_lr_schedule(r, t.lr, t.lr_schedule, t.lr_min);
   positive(r, "batch", t.batch);
   non_negative(r, "epochs", t.epochs);
   non_negative(r, "steps", t.steps);

@@ -1,8 +1,9 @@
 # ego4o_model: libtorch models (see docs/ARCHITECTURE.md). VQ-VAE: vqvae_*.{h,cpp} and recover.{h,cpp}.
-# vqvae_config and vqvae_parts are libtorch-free; the torch translation units are kept few (each ~20 s to compile).
+# vqvae_config, vqvae_parts and lr_schedule are libtorch-free; the torch translation units are kept few (each ~20 s to compile).
 add_library(ego4o_model STATIC
   vqvae_parts.cpp
   vqvae_config.cpp
+  lr_schedule.cpp
   vqvae_modules.cpp
   vqvae_io.cpp
   vqvae_train.cpp

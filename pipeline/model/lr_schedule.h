@@ -6,6 +6,10 @@
 #include <cmath>
 #include <string>
 
+namespace ego4o::core {
+class ConfigReader;
+}
+
 namespace ego4o::model {
 
 // "constant": lr throughout (the Ego4o code: its StepLR never fires). "cosine": a half cosine from lr at
@@ -17,5 +21,9 @@ inline double scheduled_lr(const std::string& schedule, double lr, double lr_min
 }
 
 inline bool is_lr_schedule(const std::string& s) { return s == "constant" || s == "cosine"; }
+
+// Reads and checks a trainer's `lr_schedule` and `lr_min` (in [0, lr]) from its `train` block; every trainer
+// config reads them through this.
+void read_lr_schedule(core::ConfigReader& r, double lr, std::string& schedule, double& lr_min);
 
 }  // namespace ego4o::model

@@ -30,10 +30,7 @@ void non_negative(core::ConfigReader& r, const std::string& key, int& v) {
 VqvaeTrainSettings read_train(core::ConfigReader r, VqvaeTrainSettings t) {
   r.get("lr", t.lr);
   r.check(t.lr > 0 && t.lr < 1, "lr", "must be in (0, 1)");
-  r.get("lr_schedule", t.lr_schedule);
-  r.check(is_lr_schedule(t.lr_schedule), "lr_schedule", "must be 'constant' or 'cosine', got '" + t.lr_schedule + "'");
-  r.get("lr_min", t.lr_min);
-  r.check(t.lr_min >= 0 && t.lr_min <= t.lr, "lr_min", "must be in [0, lr]");
+  read_lr_schedule(r, t.lr, t.lr_schedule, t.lr_min);
   positive(r, "batch", t.batch);
   non_negative(r, "steps", t.steps);
   r.get("joint_loss_weight", t.joint_loss_weight);
