@@ -502,11 +502,6 @@ json provenance(const dataset::Dataset& data, const CaptureTrainOptions& opt, co
   return t;
 }
 
-// The joint term of both models, as the VQ-VAE's: MSE (m²) of root-relative joints, predicted vs GT.
-at::Tensor root_relative_joint_mse(const at::Tensor& pred_joints, const at::Tensor& gt_joints) {
-  return torch::mse_loss(model::root_relative(pred_joints), model::root_relative(gt_joints));
-}
-
 json architecture_of(json cfg) {
   cfg.erase("train");
   cfg.erase("name");
@@ -610,7 +605,7 @@ CaptureTrainResult train_encoder(const EncoderConfig& cfg, const model::LoadedVq
       r.loss = ce + cfg.lambda * recon;
       r.terms.emplace_back(paper_loss ? "joint_mm" : "recon", recon.item<double>());
       if (cfg.joint_loss_weight > 0) {
-        const auto joint = root_relative_joint_mse(joints, gt_joints);
+        const auto joint = model::root_relative_joint_mse(joints, gt_joints);
         r.loss = r.loss + cfg.joint_loss_weight * joint;
         r.terms.emplace_back("joint", joint.item<double>());
       }
@@ -725,8 +720,8 @@ CaptureTrainResult train_baseline(const BaselineConfig& cfg, const dataset::Data
     r.loss = mse;
     r.terms.emplace_back("mse", mse.item<double>());
     if (jw > 0) {
-      const auto joint =
-          root_relative_joint_mse(model::features_to_joints(pred, mean, stdv), tr.joints.index_select(0, idx));
+      const auto joint = model::root_relative_joint_mse(model::features_to_joints(pred, mean, stdv),
+                                                        tr.joints.index_select(0, idx));
       r.loss = mse + jw * joint;
       r.terms.emplace_back("joint", joint.item<double>());
     }

@@ -52,6 +52,10 @@ at::Tensor recover_from_ric(const at::Tensor& features) {
 
 at::Tensor root_relative(const at::Tensor& joints) { return joints - joints.narrow(-2, 0, 1); }
 
+at::Tensor root_relative_joint_mse(const at::Tensor& pred_joints, const at::Tensor& gt_joints) {
+  return at::mse_loss(root_relative(pred_joints), root_relative(gt_joints));
+}
+
 at::Tensor mpjpe_per_frame_m(const at::Tensor& pred, const at::Tensor& gt) {
   TORCH_CHECK(pred.sizes() == gt.sizes() && pred.dim() >= 2 && pred.size(-1) == 3, "mpjpe: shapes ", pred.sizes(),
               " and ", gt.sizes());

@@ -23,4 +23,8 @@ at::Tensor mpjpe_per_frame_m(const at::Tensor& pred_joints, const at::Tensor& gt
 // Joints minus joint 0 per frame.
 at::Tensor root_relative(const at::Tensor& joints);
 
+// The joint-position training term of the VQ-VAE, the encoder and the baseline: MSE (m²) of root-relative
+// joints, predicted vs ground truth.
+at::Tensor root_relative_joint_mse(const at::Tensor& pred_joints, const at::Tensor& gt_joints);
+
 }  // namespace ego4o::model

@@ -313,9 +313,9 @@ VqvaeTrainResult train_vqvae(const VqvaeConfig& cfg, const at::Tensor& train_in,
       at::Tensor gt;
       {
         torch::NoGradGuard ng;
-        gt = root_relative(features_to_joints(x, mean_t, std_t));
+        gt = features_to_joints(x, mean_t, std_t);
       }
-      joint = torch::mse_loss(root_relative(features_to_joints(out.recon, mean_t, std_t)), gt);
+      joint = root_relative_joint_mse(features_to_joints(out.recon, mean_t, std_t), gt);
       loss = loss + tc.joint_loss_weight * joint;
     }
     const double lr = scheduled_lr(tc.lr_schedule, tc.lr, tc.lr_min, step, tc.steps);
