@@ -2,15 +2,12 @@
 // subset draws, progress lines, validation, checkpoints and resume (ego4o-code.md §2, imu-synthesis.md §3-4).
 #include "pipeline/capture/train_capture.h"
 
-#include <spdlog/sinks/basic_file_sink.h>
-#include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 #include <torch/torch.h>
 
 #include <chrono>
 #include <cmath>
 #include <filesystem>
-#include <fstream>
 #include <functional>
 #include <random>
 #include <set>
@@ -22,6 +19,7 @@
 #include "pipeline/dataset/dataset.h"
 #include "pipeline/model/lr_schedule.h"
 #include "pipeline/model/recover.h"
+#include "pipeline/model/train_support.h"
 #include "pipeline/model/vqvae.h"
 #include "pipeline/model/vqvae_io.h"
 
@@ -33,53 +31,6 @@ using nlohmann::json;
 namespace {
 
 using Clock = std::chrono::steady_clock;
-
-// Batches of window indices from a fresh shuffle every epoch, the last partial batch dropped; own RNG so
-// that its state can be checkpointed exactly (the same scheme as the VQ-VAE trainer).
-class WindowSampler {
- public:
-  WindowSampler(int64_t windows, int64_t batch, uint64_t seed) : n_(windows), batch_(batch), rng_(seed) { shuffle(); }
-
-  std::vector<int64_t> next() {
-    if (cursor_ + batch_ > n_) {
-      ++epoch_;
-      shuffle();
-    }
-    std::vector<int64_t> b(perm_.begin() + cursor_, perm_.begin() + cursor_ + batch_);
-    cursor_ += batch_;
-    return b;
-  }
-
-  json state() const {
-    std::ostringstream s;
-    s << rng_;
-    return {{"rng", s.str()}, {"perm", perm_}, {"cursor", cursor_}, {"epoch", epoch_}};
-  }
-
-  void restore(const json& j) {
-    std::istringstream s(j.at("rng").get<std::string>());
-    s >> rng_;
-    perm_ = j.at("perm").get<std::vector<int64_t>>();
-    cursor_ = j.at("cursor").get<int64_t>();
-    epoch_ = j.at("epoch").get<int64_t>();
-    if (static_cast<int64_t>(perm_.size()) != n_) throw std::runtime_error("checkpoint sampler has another window count");
-  }
-
-  int64_t epoch() const { return epoch_; }
-
- private:
-  void shuffle() {
-    perm_.resize(n_);
-    for (int64_t i = 0; i < n_; ++i) perm_[i] = i;
-    for (int64_t i = n_ - 1; i > 0; --i) std::swap(perm_[i], perm_[rng_() % static_cast<uint64_t>(i + 1)]);
-    cursor_ = 0;
-  }
-
-  int64_t n_, batch_;
-  std::mt19937_64 rng_;
-  std::vector<int64_t> perm_;
-  int64_t cursor_ = 0, epoch_ = 0;
-};
 
 // Batches from one or more pools of windows (one per window length, since a batch is one tensor): each step
 // picks a pool with probability proportional to its frames, then takes that pool's next batch. A single pool
@@ -132,7 +83,7 @@ class PoolSampler {
   }
 
  private:
-  std::vector<WindowSampler> pools_;
+  std::vector<model::WindowSampler> pools_;
   std::vector<double> cumulative_;
   std::mt19937_64 rng_;
 };
@@ -164,41 +115,6 @@ class SetupSampler {
   std::mt19937_64 rng_;
 };
 
-std::string format_duration(double s) {
-  if (!(s >= 0) || s > 1e7) return "?";
-  const auto t = static_cast<int64_t>(s + 0.5);
-  char buf[32];
-  if (t >= 3600) {
-    std::snprintf(buf, sizeof buf, "%ldh%02ldm", static_cast<long>(t / 3600), static_cast<long>(t / 60 % 60));
-  } else {
-    std::snprintf(buf, sizeof buf, "%ldm%02lds", static_cast<long>(t / 60), static_cast<long>(t % 60));
-  }
-  return buf;
-}
-
-at::Tensor generator_state() {
-  auto gen = at::detail::getDefaultCPUGenerator();
-  std::lock_guard<std::mutex> lock(gen.mutex());
-  return gen.get_state();
-}
-
-void set_generator_state(const at::Tensor& s) {
-  auto gen = at::detail::getDefaultCPUGenerator();
-  std::lock_guard<std::mutex> lock(gen.mutex());
-  gen.set_state(s);
-}
-
-std::shared_ptr<spdlog::logger> make_logger(const std::string& out_dir, bool append, bool console) {
-  std::vector<spdlog::sink_ptr> sinks;
-  sinks.push_back(std::make_shared<spdlog::sinks::basic_file_sink_mt>((fs::path(out_dir) / "train.log").string(), !append));
-  if (console) sinks.push_back(std::make_shared<spdlog::sinks::stdout_color_sink_mt>());
-  auto log = std::make_shared<spdlog::logger>("capture-train", sinks.begin(), sinks.end());
-  log->set_pattern("[%Y-%m-%d %H:%M:%S.%e] [%l] %v");
-  log->flush_on(spdlog::level::info);
-  return log;
-}
-
-// One split as tensors: imu [N, T, 5, 12] (views of the dataset's buffers), normalised features and joints,
 // frames cut to a multiple of 4 (the token step) so that both models see the same frames.
 struct SplitTensors {
   at::Tensor imu, features, joints;
@@ -239,59 +155,50 @@ struct TrainHooks {
   std::function<CaptureValMetrics()> validate;
 };
 
+
+// The shared checkpoint (weights, Adam, generator) plus the capture trainers' samplers; `kind` keeps an
+// encoder run from resuming a baseline's checkpoint and the reverse.
 struct Checkpoint {
-  fs::path dir;
-  bool exists() const { return fs::exists(dir / "state.json"); }
+  model::TrainCheckpoint files;
+  bool exists() const { return files.exists(); }
+  const fs::path& dir() const { return files.dir; }
 
   void save(torch::nn::Module& module, torch::optim::Adam& opt, int step, const PoolSampler& sampler,
             const SetupSampler& setups, const TrainHooks& hooks) const {
-    const fs::path tmp = dir.string() + ".tmp";
-    fs::remove_all(tmp);
-    fs::create_directories(tmp);
-    model::save_module_weights(module, (tmp / "model.pt").string());
-    torch::serialize::OutputArchive oa;
-    opt.save(oa);
-    oa.save_to((tmp / "optimizer.pt").string());
-    torch::serialize::OutputArchive ra;
-    ra.write("torch_rng", generator_state());
-    ra.save_to((tmp / "rng.pt").string());
-    const json st = {{"kind", hooks.kind},
-                     {"step", step},
-                     {"sampler", sampler.state()},
-                     {"setup_rng", setups.state()},
-                     {"architecture", hooks.architecture}};
-    std::ofstream((tmp / "state.json").string()) << st.dump() << "\n";
-    fs::remove_all(dir);
-    fs::rename(tmp, dir);
+    files.save(module, opt,
+               {{"kind", hooks.kind},
+                {"step", step},
+                {"sampler", sampler.state()},
+                {"setup_rng", setups.state()},
+                {"architecture", hooks.architecture}});
   }
 
   int load(torch::nn::Module& module, torch::optim::Adam& opt, PoolSampler& sampler, SetupSampler& setups,
            const TrainHooks& hooks) const {
-    const auto state_file = (dir / "state.json").string();
-    json st;
-    try {
-      std::ifstream f(state_file);
-      st = json::parse(f);
-    } catch (const json::exception& e) {
-      throw std::runtime_error(state_file + ": unreadable checkpoint state: " + e.what());
-    }
-    if (st.value("kind", "") != hooks.kind || st.at("architecture") != hooks.architecture) {
-      throw std::runtime_error(state_file + ": the checkpoint was trained with another model or architecture");
-    }
-    model::load_module_weights(module, (dir / "model.pt").string());
-    torch::serialize::InputArchive oa;
-    oa.load_from((dir / "optimizer.pt").string());
-    opt.load(oa);
-    torch::serialize::InputArchive ra;
-    ra.load_from((dir / "rng.pt").string());
-    at::Tensor rng;
-    ra.read("torch_rng", rng);
-    set_generator_state(rng);
+    const json st = files.load(module, opt, {{"kind", hooks.kind}, {"architecture", hooks.architecture}});
     sampler.restore(st.at("sampler"));
     setups.restore(st.at("setup_rng").get<std::string>());
     return st.at("step").get<int>();
   }
 };
+
+// OUT_DIR with its checkpoint and train.log; `resuming` when --resume found a checkpoint there.
+struct RunDir {
+  Checkpoint ckpt;
+  bool resuming = false;
+  std::shared_ptr<spdlog::logger> log;
+};
+
+RunDir open_run_dir(const CaptureTrainOptions& opt) {
+  fs::create_directories(opt.out_dir);
+  Checkpoint ckpt{{fs::path(opt.out_dir) / "checkpoint"}};
+  const bool resuming = opt.resume && ckpt.exists();
+  RunDir r{ckpt, resuming, model::make_train_logger(opt.out_dir, "capture-train", resuming, opt.console)};
+  if (opt.resume && !r.resuming) {
+    r.log->warn("resume requested but {} has no checkpoint; starting fresh", r.ckpt.dir().string());
+  }
+  return r;
+}
 
 json val_json(const CaptureValMetrics& v, bool encoder) {
   json j = {{"feature_mse", v.feature_mse}, {"mpjpe_mm", v.mpjpe_mm}, {"windows", v.windows}};
@@ -332,11 +239,11 @@ void run_loop(const CaptureTrainSettings& tc, TrainHooks& hooks, const std::vect
 
   std::vector<at::Tensor> params = hooks.module->parameters();
   torch::optim::Adam adam(params, torch::optim::AdamOptions(tc.lr));
-  Checkpoint ckpt{fs::path(opt.out_dir) / "checkpoint"};
+  Checkpoint ckpt{{fs::path(opt.out_dir) / "checkpoint"}};
   int step = 0;
   if (resuming) {
     step = ckpt.load(*hooks.module, adam, sampler, setups, hooks);
-    log.info("resumed from {} at step {}", ckpt.dir.string(), step);
+    log.info("resumed from {} at step {}", ckpt.dir().string(), step);
   }
   log.info("{} steps ({} per epoch of {} windows, batch {}), lr {} ({}), {} setups drawn uniformly, threads {}", total,
            epoch_steps, n_train, batch, tc.lr, tc.lr_schedule, setups.size(), tc.threads);
@@ -381,7 +288,7 @@ void run_loop(const CaptureTrainSettings& tc, TrainHooks& hooks, const std::vect
     hooks.module->train();
     // A function of the step alone, so a resumed run follows the uninterrupted run's schedule.
     const double lr = model::scheduled_lr(tc.lr_schedule, tc.lr, tc.lr_min, step, total);
-    for (auto& g : adam.param_groups()) static_cast<torch::optim::AdamOptions&>(g.options()).lr(lr);
+    model::set_learning_rate(adam, lr);
     StepResult r = hooks.step(pool, idx, active);
     adam.zero_grad();
     r.loss.backward();
@@ -406,7 +313,7 @@ void run_loop(const CaptureTrainSettings& tc, TrainHooks& hooks, const std::vect
       for (const auto& [k, v] : acc_terms) terms += fmt::format(" {} {:.4f}", k, v / acc_n);
       log.info("step {}/{} epoch {:.2f} loss {:.4f}{} lr {:.3g} {:.2f} steps/s eta {}", step, total,
                static_cast<double>(step) / epoch_steps, acc_loss / acc_n, terms, lr, rate,
-               format_duration(rate > 0 ? (total - step) / rate : -1));
+               model::format_duration(rate > 0 ? (total - step) / rate : -1));
       t_last = now;
       val_since_last = 0;
       step_last = step;
@@ -431,7 +338,7 @@ void run_loop(const CaptureTrainSettings& tc, TrainHooks& hooks, const std::vect
   }
   if (!res.finished) {
     ckpt.save(*hooks.module, adam, step, sampler, setups, hooks);
-    log.info("stopped at step {} (checkpoint {}); resume to continue", step, ckpt.dir.string());
+    log.info("stopped at step {} (checkpoint {}); resume to continue", step, ckpt.dir().string());
     return;
   }
   validate();
@@ -523,11 +430,10 @@ CaptureTrainResult train_encoder(const EncoderConfig& cfg, const model::LoadedVq
     throw std::invalid_argument("train_encoder: the VQ-VAE must have 4 frames per code (down_t 2), as the tokens");
   }
   const auto& tc = cfg.train;
-  fs::create_directories(opt.out_dir);
-  Checkpoint ckpt{fs::path(opt.out_dir) / "checkpoint"};
-  const bool resuming = opt.resume && ckpt.exists();
-  auto log = make_logger(opt.out_dir, resuming, opt.console);
-  if (opt.resume && !resuming) log->warn("resume requested but {} has no checkpoint; starting fresh", ckpt.dir.string());
+  const RunDir run = open_run_dir(opt);
+  const Checkpoint& ckpt = run.ckpt;
+  const bool resuming = run.resuming;
+  const auto& log = run.log;
 
   torch::set_num_threads(tc.threads);
   torch::manual_seed(tc.seed);
@@ -672,8 +578,8 @@ CaptureTrainResult train_encoder(const EncoderConfig& cfg, const model::LoadedVq
   training["lambda"] = cfg.lambda;
   training["joint_loss_weight"] = cfg.joint_loss_weight;
   save_encoder_model(opt.out_dir, *enc, vq, training);
-  if (!opt.keep_checkpoint) fs::remove_all(ckpt.dir);
-  log->info("finished {} steps in {} ({:.2f} steps/s); model written to {}", res.step, format_duration(res.seconds),
+  if (!opt.keep_checkpoint) fs::remove_all(ckpt.dir());
+  log->info("finished {} steps in {} ({:.2f} steps/s); model written to {}", res.step, model::format_duration(res.seconds),
             res.steps_per_s, opt.out_dir);
   res.model = load_capture_model(opt.out_dir);
   return res;
@@ -684,11 +590,10 @@ CaptureTrainResult train_baseline(const BaselineConfig& cfg, const dataset::Data
   check_dataset(data, opt, "train_baseline");
   if (opt.out_dir.empty()) throw std::invalid_argument("train_baseline: out_dir is empty");
   const auto& tc = cfg.train;
-  fs::create_directories(opt.out_dir);
-  Checkpoint ckpt{fs::path(opt.out_dir) / "checkpoint"};
-  const bool resuming = opt.resume && ckpt.exists();
-  auto log = make_logger(opt.out_dir, resuming, opt.console);
-  if (opt.resume && !resuming) log->warn("resume requested but {} has no checkpoint; starting fresh", ckpt.dir.string());
+  const RunDir run = open_run_dir(opt);
+  const Checkpoint& ckpt = run.ckpt;
+  const bool resuming = run.resuming;
+  const auto& log = run.log;
 
   torch::set_num_threads(tc.threads);
   torch::manual_seed(tc.seed);
@@ -770,8 +675,8 @@ CaptureTrainResult train_baseline(const BaselineConfig& cfg, const dataset::Data
   json training = provenance(data, opt, tc, res, epoch_steps, pools[0].imu.size(1), noisy);
   training["final"] = val_json(res.val, false);
   save_baseline_model(opt.out_dir, *net, mean, stdv, training);
-  if (!opt.keep_checkpoint) fs::remove_all(ckpt.dir);
-  log->info("finished {} steps in {} ({:.2f} steps/s); model written to {}", res.step, format_duration(res.seconds),
+  if (!opt.keep_checkpoint) fs::remove_all(ckpt.dir());
+  log->info("finished {} steps in {} ({:.2f} steps/s); model written to {}", res.step, model::format_duration(res.seconds),
             res.steps_per_s, opt.out_dir);
   res.model = load_capture_model(opt.out_dir);
   return res;

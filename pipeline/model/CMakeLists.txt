@@ -7,6 +7,7 @@ add_library(ego4o_model STATIC
   vqvae_modules.cpp
   vqvae_io.cpp
   vqvae_train.cpp
+  train_support.cpp
   recover.cpp
 )
 target_include_directories(ego4o_model PUBLIC ${PROJECT_SOURCE_DIR})

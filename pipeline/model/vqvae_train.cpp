@@ -1,20 +1,17 @@
 // VQ-VAE training loop: batches, Adam, progress lines, validation, checkpoints and resume (ego4o-code.md §1).
 #include "pipeline/model/vqvae_train.h"
 
-#include <spdlog/sinks/basic_file_sink.h>
-#include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 #include <torch/torch.h>
 
 #include <chrono>
 #include <filesystem>
-#include <fstream>
 #include <nlohmann/json.hpp>
-#include <random>
 #include <sstream>
 
 #include "pipeline/model/lr_schedule.h"
 #include "pipeline/model/recover.h"
+#include "pipeline/model/train_support.h"
 #include "pipeline/model/vqvae.h"
 #include "pipeline/model/vqvae_io.h"
 #include "pipeline/model/vqvae_parts.h"
@@ -27,65 +24,6 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-// Batches of window indices from a fresh shuffle every epoch; the last partial batch of an epoch is
-// dropped (as T2M-GPT's drop_last). Own RNG so that its state can be checkpointed exactly.
-class WindowSampler {
- public:
-  WindowSampler(int64_t windows, int64_t batch, uint64_t seed) : n_(windows), batch_(batch), rng_(seed) { shuffle(); }
-
-  std::vector<int64_t> next() {
-    if (cursor_ + batch_ > n_) {
-      ++epoch_;
-      shuffle();
-    }
-    std::vector<int64_t> b(perm_.begin() + cursor_, perm_.begin() + cursor_ + batch_);
-    cursor_ += batch_;
-    return b;
-  }
-
-  nlohmann::json state() const {
-    std::ostringstream s;
-    s << rng_;
-    return {{"rng", s.str()}, {"perm", perm_}, {"cursor", cursor_}, {"epoch", epoch_}};
-  }
-
-  void restore(const nlohmann::json& j) {
-    std::istringstream s(j.at("rng").get<std::string>());
-    s >> rng_;
-    perm_ = j.at("perm").get<std::vector<int64_t>>();
-    cursor_ = j.at("cursor").get<int64_t>();
-    epoch_ = j.at("epoch").get<int64_t>();
-    if (static_cast<int64_t>(perm_.size()) != n_) throw std::runtime_error("checkpoint sampler has a different window count");
-  }
-
-  int64_t epoch() const { return epoch_; }
-
- private:
-  void shuffle() {
-    perm_.resize(n_);
-    for (int64_t i = 0; i < n_; ++i) perm_[i] = i;
-    for (int64_t i = n_ - 1; i > 0; --i) std::swap(perm_[i], perm_[rng_() % static_cast<uint64_t>(i + 1)]);
-    cursor_ = 0;
-  }
-
-  int64_t n_, batch_;
-  std::mt19937_64 rng_;
-  std::vector<int64_t> perm_;
-  int64_t cursor_ = 0, epoch_ = 0;
-};
-
-std::string format_duration(double s) {
-  if (!(s >= 0) || s > 1e7) return "?";
-  const auto t = static_cast<int64_t>(s + 0.5);
-  char buf[32];
-  if (t >= 3600) {
-    std::snprintf(buf, sizeof buf, "%ldh%02ldm", static_cast<long>(t / 3600), static_cast<long>(t / 60 % 60));
-  } else {
-    std::snprintf(buf, sizeof buf, "%ldm%02lds", static_cast<long>(t / 60), static_cast<long>(t % 60));
-  }
-  return buf;
-}
-
 // The architecture part of a config (what must match to resume or load weights).
 nlohmann::json architecture_json(const VqvaeConfig& cfg) {
   nlohmann::json j;
@@ -93,76 +31,6 @@ nlohmann::json architecture_json(const VqvaeConfig& cfg) {
   j.erase("train");
   j.erase("name");
   return j;
-}
-
-at::Tensor generator_state() {
-  auto gen = at::detail::getDefaultCPUGenerator();
-  std::lock_guard<std::mutex> lock(gen.mutex());
-  return gen.get_state();
-}
-
-void set_generator_state(const at::Tensor& s) {
-  auto gen = at::detail::getDefaultCPUGenerator();
-  std::lock_guard<std::mutex> lock(gen.mutex());
-  gen.set_state(s);
-}
-
-struct Checkpoint {
-  fs::path dir;
-  void save(VqvaeImpl& model, torch::optim::Adam& opt, int step, const WindowSampler& sampler,
-            const VqvaeConfig& cfg) const {
-    const fs::path tmp = dir.string() + ".tmp";
-    fs::remove_all(tmp);
-    fs::create_directories(tmp);
-    save_module_weights(model, (tmp / "model.pt").string());
-    torch::serialize::OutputArchive oa;
-    opt.save(oa);
-    oa.save_to((tmp / "optimizer.pt").string());
-    torch::serialize::OutputArchive ra;
-    ra.write("torch_rng", generator_state());
-    ra.save_to((tmp / "rng.pt").string());
-    nlohmann::json st = {{"step", step}, {"sampler", sampler.state()}, {"architecture", architecture_json(cfg)}};
-    std::ofstream((tmp / "state.json").string()) << st.dump() << "\n";
-    fs::remove_all(dir);
-    fs::rename(tmp, dir);
-  }
-
-  bool exists() const { return fs::exists(dir / "state.json"); }
-
-  int load(VqvaeImpl& model, torch::optim::Adam& opt, WindowSampler& sampler, const VqvaeConfig& cfg) const {
-    const auto state_file = (dir / "state.json").string();
-    nlohmann::json st;
-    try {
-      std::ifstream f(state_file);
-      st = nlohmann::json::parse(f);
-    } catch (const nlohmann::json::exception& e) {
-      throw std::runtime_error(state_file + ": unreadable checkpoint state: " + e.what());
-    }
-    if (st.at("architecture") != architecture_json(cfg)) {
-      throw std::runtime_error(state_file + ": the checkpoint was trained with another architecture");
-    }
-    load_module_weights(model, (dir / "model.pt").string());
-    torch::serialize::InputArchive oa;
-    oa.load_from((dir / "optimizer.pt").string());
-    opt.load(oa);
-    torch::serialize::InputArchive ra;
-    ra.load_from((dir / "rng.pt").string());
-    at::Tensor rng;
-    ra.read("torch_rng", rng);
-    set_generator_state(rng);
-    sampler.restore(st.at("sampler"));
-    return st.at("step").get<int>();
-  }
-};
-
-std::shared_ptr<spdlog::logger> make_logger(const std::string& out_dir, bool append, bool console) {
-  std::vector<spdlog::sink_ptr> sinks;
-  sinks.push_back(std::make_shared<spdlog::sinks::basic_file_sink_mt>((fs::path(out_dir) / "train.log").string(), !append));
-  if (console) sinks.push_back(std::make_shared<spdlog::sinks::stdout_color_sink_mt>());
-  auto log = std::make_shared<spdlog::logger>("vqvae-train", sinks.begin(), sinks.end());
-  log->set_pattern("[%Y-%m-%d %H:%M:%S.%e] [%l] %v");
-  log->flush_on(spdlog::level::info);
-  return log;
 }
 
 void check_windows(const at::Tensor& t, const char* what) {
@@ -246,9 +114,9 @@ VqvaeTrainResult train_vqvae(const VqvaeConfig& cfg, const at::Tensor& train_in,
   const auto std_t = std.to(torch::kFloat).reshape({kFeatureDim});
 
   fs::create_directories(opt.out_dir);
-  Checkpoint ckpt{fs::path(opt.out_dir) / "checkpoint"};
+  TrainCheckpoint ckpt{fs::path(opt.out_dir) / "checkpoint"};
   const bool resuming = opt.resume && ckpt.exists();
-  auto log = make_logger(opt.out_dir, resuming, opt.console);
+  auto log = make_train_logger(opt.out_dir, "vqvae-train", resuming, opt.console);
 
   torch::set_num_threads(tc.threads);
   torch::manual_seed(tc.seed);
@@ -265,7 +133,9 @@ VqvaeTrainResult train_vqvae(const VqvaeConfig& cfg, const at::Tensor& train_in,
   int step = 0;
   nlohmann::json init_info;
   if (resuming) {
-    step = ckpt.load(*model, adam, sampler, cfg);
+    const auto st = ckpt.load(*model, adam, {{"architecture", architecture_json(cfg)}});
+    sampler.restore(st.at("sampler"));
+    step = st.at("step").get<int>();
     log->info("resumed from {} at step {}", ckpt.dir.string(), step);
   } else if (opt.resume) {
     log->warn("resume requested but {} has no checkpoint; starting fresh", ckpt.dir.string());
@@ -301,6 +171,10 @@ VqvaeTrainResult train_vqvae(const VqvaeConfig& cfg, const at::Tensor& train_in,
     }
   };
 
+  auto save_checkpoint = [&]() {
+    ckpt.save(*model, adam, {{"step", step}, {"sampler", sampler.state()}, {"architecture", architecture_json(cfg)}});
+  };
+
   while (step < tc.steps) {
     if (opt.stop_at_step > 0 && step >= opt.stop_at_step) break;
     const auto idx = sampler.next();
@@ -319,7 +193,7 @@ VqvaeTrainResult train_vqvae(const VqvaeConfig& cfg, const at::Tensor& train_in,
       loss = loss + tc.joint_loss_weight * joint;
     }
     const double lr = scheduled_lr(tc.lr_schedule, tc.lr, tc.lr_min, step, tc.steps);
-    for (auto& g : adam.param_groups()) static_cast<torch::optim::AdamOptions&>(g.options()).lr(lr);
+    set_learning_rate(adam, lr);
     adam.zero_grad();
     loss.backward();
     adam.step();
@@ -357,7 +231,7 @@ VqvaeTrainResult train_vqvae(const VqvaeConfig& cfg, const at::Tensor& train_in,
     }
     if (step % val_every == 0 && step < tc.steps) validate();
     if (tc.checkpoint_every > 0 && step % tc.checkpoint_every == 0 && step < tc.steps) {
-      ckpt.save(*model, adam, step, sampler, cfg);
+      save_checkpoint();
     }
   }
 
@@ -366,7 +240,7 @@ VqvaeTrainResult train_vqvae(const VqvaeConfig& cfg, const at::Tensor& train_in,
   res.steps_per_s = res.seconds > 0 ? res.loss.size() / res.seconds : 0;
   res.finished = step >= tc.steps;
   if (!res.finished) {
-    ckpt.save(*model, adam, step, sampler, cfg);
+    save_checkpoint();
     log->info("stopped at step {} (checkpoint {}); resume to continue", step, ckpt.dir.string());
     model->eval();
     res.model = model;

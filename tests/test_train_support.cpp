@@ -1,0 +1,98 @@
+// The trainers' shared pieces: the epoch sampler resumes exactly, the checkpoint restores weights, Adam
+// and the generator, and refuses a checkpoint of another kind or architecture, naming its file.
+// libtorch first: its glog defines CHECK, and Catch's CHECK must be the one that stays defined.
+#include <torch/torch.h>
+// clang-format off
+#include <catch2/catch.hpp>
+// clang-format on
+
+#include <filesystem>
+#include <fstream>
+#include <set>
+
+#include "pipeline/model/train_support.h"
+#include "test_support.h"
+
+using namespace ego4o;
+using namespace ego4o::model;
+namespace fs = std::filesystem;
+
+TEST_CASE("the window sampler covers each window once per epoch and resumes mid-epoch", "[train]") {
+  WindowSampler a(10, 3, 42);
+  std::set<int64_t> seen;
+  for (int b = 0; b < 3; ++b) {
+    for (const int64_t i : a.next()) seen.insert(i);
+  }
+  CHECK(seen.size() == 9);  // 3 batches of 3 from one shuffle; the 10th window waits for the partial batch
+  CHECK(a.epoch() == 0);
+  a.next();  // a fourth batch would run past the end: a fresh shuffle
+  CHECK(a.epoch() == 1);
+
+  const auto state = a.state();
+  WindowSampler b(10, 3, 7);  // another seed: restore must overwrite everything
+  b.restore(state);
+  for (int i = 0; i < 20; ++i) CHECK(a.next() == b.next());
+  CHECK(a.epoch() == b.epoch());
+
+  WindowSampler other(11, 3, 42);
+  CHECK_THROWS_WITH(other.restore(state), Catch::Contains("10 windows"));
+  CHECK_THROWS(WindowSampler(4, 5, 1));
+}
+
+TEST_CASE("a checkpoint restores weights, Adam and the generator, and checks what must match", "[train]") {
+  torch::manual_seed(3);
+  torch::nn::Linear net(4, 2);
+  torch::optim::Adam adam(net->parameters(), torch::optim::AdamOptions(1e-2));
+  auto step = [&](torch::nn::Linear& m, torch::optim::Adam& opt) {
+    const auto x = torch::randn({8, 4});
+    const auto loss = m->forward(x).pow(2).mean();
+    opt.zero_grad();
+    loss.backward();
+    opt.step();
+  };
+  for (int i = 0; i < 3; ++i) step(net, adam);
+
+  const fs::path dir = test::temp_dir("train_support_ckpt") / "checkpoint";
+  const TrainCheckpoint ckpt{dir};
+  CHECK_FALSE(ckpt.exists());
+  const nlohmann::json arch = {{"width", 4}};
+  ckpt.save(*net, adam, {{"step", 3}, {"kind", "toy"}, {"architecture", arch}});
+  CHECK(ckpt.exists());
+  CHECK_FALSE(fs::exists(dir.string() + ".tmp"));
+
+  // The uninterrupted run takes two more steps...
+  step(net, adam);
+  step(net, adam);
+
+  // ...and a fresh module restored from the checkpoint takes the same two.
+  torch::manual_seed(99);
+  torch::nn::Linear again(4, 2);
+  torch::optim::Adam adam2(again->parameters(), torch::optim::AdamOptions(1e-2));
+  const auto st = ckpt.load(*again, adam2, {{"kind", "toy"}, {"architecture", arch}});
+  CHECK(st.at("step").get<int>() == 3);
+  step(again, adam2);
+  step(again, adam2);
+  CHECK(torch::equal(again->weight, net->weight));
+  CHECK(torch::equal(again->bias, net->bias));
+
+  torch::nn::Linear third(4, 2);
+  torch::optim::Adam adam3(third->parameters(), torch::optim::AdamOptions(1e-2));
+  CHECK_THROWS_WITH(ckpt.load(*third, adam3, {{"architecture", {{"width", 8}}}}),
+                    Catch::Contains("state.json") && Catch::Contains("architecture"));
+  CHECK_THROWS_WITH(ckpt.load(*third, adam3, {{"kind", "other"}}), Catch::Contains("kind"));
+
+  std::ofstream(dir / "state.json") << "{ not json";
+  CHECK_THROWS_WITH(ckpt.load(*third, adam3, nlohmann::json::object()), Catch::Contains("unreadable checkpoint state"));
+}
+
+TEST_CASE("progress helpers", "[train]") {
+  CHECK(format_duration(0) == "0m00s");
+  CHECK(format_duration(187) == "3m07s");
+  CHECK(format_duration(3900) == "1h05m");
+  CHECK(format_duration(-1) == "?");
+
+  torch::nn::Linear net(2, 2);
+  torch::optim::Adam adam(net->parameters(), torch::optim::AdamOptions(1e-3));
+  set_learning_rate(adam, 5e-5);
+  for (auto& g : adam.param_groups()) CHECK(static_cast<torch::optim::AdamOptions&>(g.options()).lr() == 5e-5);
+}
