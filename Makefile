@@ -48,7 +48,9 @@ model: build data
 	  --extra-data $(MODEL_RUN)/ds64s --out $(MODEL_RUN)/default --threads 1
 	rm -rf models/default && mkdir -p models && cp -r $(MODEL_RUN)/default models/default
 
+# A developer tool, not a build dependency (so `make deps` leaves it out): Debian's clang-format package.
 format:
+	@command -v clang-format >/dev/null || { echo "make format: clang-format not found (apt-get install clang-format)"; exit 1; }
 	find daemon drivers pipeline proto tests -name '*.h' -o -name '*.cpp' | xargs clang-format -i
 
 clean:

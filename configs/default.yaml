@@ -1,10 +1,11 @@
-# ego4o daemon configuration. Every key is optional; the values shown are the defaults.
+# ego4o daemon configuration. Every key is optional; the values shown are the defaults, except the two marked
+# "shipped setting" (model.kind and the imu list), which say what an omitted key falls back to.
 # docs/DAEMON.md explains the threads and queues these keys size; docs/PROTOCOL.md the sockets.
 log_level: info            # trace | debug | info | warn | error | off
 description: ""            # initial motion description text (changeable over the control socket)
 
 model:
-  kind: capture            # capture: the trained model in `dir` (libtorch; models/default ships, `make model`
+  kind: capture            # shipped setting (omitted: kinematic). capture: the trained model in `dir` (libtorch; models/default ships, `make model`
                            # rebuilds it) | kinematic: no model (rest pose, each sensor's bone follows its
                            # calibrated orientation; tests and fallback)
   dir: models/default      # a model directory (model.json, weights, normalisation statistics)
@@ -65,6 +66,7 @@ record:                    # docs/RECORDING.md
   sync: false              # fdatasync every chunk (survives power loss; costs ms per flush)
 
 # IMU drivers, by name from the driver registry; each has its own options block (docs/DRIVERS.md).
+# Shipped setting: the simulated wearer (omitted: no IMU source).
 imu:
   - driver: sim
     options:

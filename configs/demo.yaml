@@ -4,7 +4,7 @@ log_level: info
 model:
   kind: capture
   dir: models/default
-  threads: 1               # the cpu model needs well under a millisecond per frame (docs/PERFORMANCE.md)
+  threads: 1               # a few ms of compute per frame; 1 thread measured fastest on 2 cores (docs/PERFORMANCE.md)
   incremental: true
   decoding: expected
 stream:
