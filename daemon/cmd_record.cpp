@@ -29,7 +29,7 @@ void add_record_command(CLI::App& app, int& rc) {
   cmd->add_option("--out", a->out, "The recording to write (.e4rec)")->required();
   cmd->add_option("--for-s", a->for_s,
                   "Stop after this many seconds (0: until SIGINT/SIGTERM, control shutdown or end of the sources)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(CLI::Range(0.0, 1e7));  // 1e7 s is 115 days; beyond it the ns arithmetic would overflow
   cmd->add_option("--pub", a->pub, "Override publish.pub_endpoint");
   cmd->add_option("--control", a->control, "Override publish.control_endpoint");
   cmd->callback([a, &rc] {

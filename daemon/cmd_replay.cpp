@@ -1,6 +1,7 @@
 // `ego4o replay`: a recording fed back through the same pipeline by the `replay` driver, published like serve.
 #include <spdlog/spdlog.h>
 
+#include <filesystem>
 #include <memory>
 #include <optional>
 #include <string>
@@ -51,7 +52,7 @@ void add_replay_command(CLI::App& app, int& rc) {
                   "Daemon configuration to use instead of the recorded one (its drivers are replaced by the replay)")
       ->check(CLI::ExistingFile);
   cmd->add_option("--for-s", a->for_s, "Stop after this many seconds (0: at the end of the recording)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(CLI::Range(0.0, 1e7));  // 1e7 s is 115 days; beyond it the ns arithmetic would overflow
   cmd->add_flag("--loop", a->loop, "Start again at the end (until stopped)");
   cmd->add_flag("--salvage", a->salvage, "Skip damaged chunks instead of stopping at the first one");
   cmd->add_option("--record", a->record, "Record the replayed inputs again into this file");
@@ -59,6 +60,14 @@ void add_replay_command(CLI::App& app, int& rc) {
   cmd->add_option("--control", a->control, "Override publish.control_endpoint");
   cmd->callback([a, &rc] {
     runtime::log_to_stderr();
+    std::error_code ec;
+    if (!a->record.empty() && std::filesystem::exists(a->record, ec)) {
+      const bool self = std::filesystem::equivalent(a->record, a->file, ec);
+      spdlog::error("--record {}: already exists{}; recordings are never overwritten", a->record,
+                    self ? " (it is the recording being replayed)" : "");
+      rc = 1;
+      return;
+    }
     runtime::RuntimeOptions opt;
     if (!a->config.empty()) {
       opt.config = load_daemon_config(a->config);

@@ -39,7 +39,7 @@ void add_serve_command(CLI::App& app, int& rc) {
       ->required()
       ->check(CLI::ExistingFile);
   cmd->add_option("--for-s", a->for_s, "Stop after this many seconds (0: until SIGINT/SIGTERM or control shutdown)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(CLI::Range(0.0, 1e7));  // 1e7 s is 115 days; beyond it the ns arithmetic would overflow
   cmd->add_option("--record", a->record, "Record every raw input from the start into this file (record.path)");
   cmd->add_option("--pub", a->pub, "Override publish.pub_endpoint");
   cmd->add_option("--control", a->control, "Override publish.control_endpoint");

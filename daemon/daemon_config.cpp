@@ -54,14 +54,15 @@ DaemonConfig parse(core::ConfigReader r) {
   s.get("stale_after_s", c.stream.stale_after_s);
   s.check(c.stream.stale_after_s > 0, "stale_after_s", "must be > 0");
   s.get("ring_capacity", c.stream.ring_capacity);
-  s.check(c.stream.ring_capacity >= 16, "ring_capacity", "must be >= 16");
+  s.check(c.stream.ring_capacity >= 16 && c.stream.ring_capacity <= (1 << 20), "ring_capacity", "must be in [16, 1048576]");
   s.check(c.stream.stale_after_s <= 60, "stale_after_s", "must be <= 60");
   s.check(c.stream.model_rate_hz == static_cast<int>(c.stream.model_rate_hz), "model_rate_hz",
           "must be a whole number of frames per second (the resampler's grid is k / rate)");
   s.get("max_latency_s", c.stream.max_latency_s);
   s.check(c.stream.max_latency_s >= 0 && c.stream.max_latency_s <= 10, "max_latency_s", "must be in [0, 10]");
   s.get("max_backlog_frames", c.stream.max_backlog_frames);
-  s.check(c.stream.max_backlog_frames >= 1, "max_backlog_frames", "must be >= 1");
+  s.check(c.stream.max_backlog_frames >= 1 && c.stream.max_backlog_frames <= 65536, "max_backlog_frames",
+          "must be in [1, 65536]");
   s.get("inference_queue", c.stream.inference_queue);
   s.check(c.stream.inference_queue >= 1 && c.stream.inference_queue <= 4096, "inference_queue", "must be in [1, 4096]");
   s.get("deterministic", c.stream.deterministic);
@@ -83,7 +84,7 @@ DaemonConfig parse(core::ConfigReader r) {
       k.check(core::parse_imu_location(code).has_value(), "required", "unknown location '" + code + "' (H, LW, RW, LP, RP)");
     }
     k.get("timeout_s", cal.timeout_s);
-    k.check(cal.timeout_s > 0, "timeout_s", "must be > 0");
+    k.check(cal.timeout_s > 0 && cal.timeout_s <= 3600, "timeout_s", "must be in (0, 3600]");
     k.get("heading_sensor", cal.heading_sensor);
     k.check(core::parse_imu_location(cal.heading_sensor).has_value(), "heading_sensor", "must be H, LW, RW, LP or RP");
     k.get("device_world_up", cal.device_world_up);
@@ -108,35 +109,40 @@ DaemonConfig parse(core::ConfigReader r) {
   p.get("control_endpoint", c.publish.control_endpoint);
   p.check(!c.publish.control_endpoint.empty(), "control_endpoint", "must not be empty");
   p.get("send_hwm", c.publish.send_hwm);
-  p.check(c.publish.send_hwm >= 1, "send_hwm", "must be >= 1");
+  p.check(c.publish.send_hwm >= 1 && c.publish.send_hwm <= (1 << 20), "send_hwm", "must be in [1, 1048576]");
   p.get("status_period_s", c.publish.status_period_s);
-  p.check(c.publish.status_period_s > 0, "status_period_s", "must be > 0");
+  p.check(c.publish.status_period_s >= 0.01 && c.publish.status_period_s <= 3600, "status_period_s",
+          "must be in [0.01, 3600]");
   p.get("publish_imu", c.publish.publish_imu);
   p.get("num_joints", c.publish.num_joints);
   p.check(c.publish.num_joints == 22 || c.publish.num_joints == 24, "num_joints", "must be 22 or 24");
   p.get("queue_capacity", c.publish.queue_capacity);
-  p.check(c.publish.queue_capacity >= 16, "queue_capacity", "must be >= 16");
+  p.check(c.publish.queue_capacity >= 16 && c.publish.queue_capacity <= (1 << 20), "queue_capacity",
+          "must be in [16, 1048576]");
   p.get("nodrop", c.publish.nodrop);
   p.get("linger_ms", c.publish.linger_ms);
   p.check(c.publish.linger_ms >= 0 && c.publish.linger_ms <= 10000, "linger_ms", "must be in [0, 10000]");
   p.get("wait_for_subscribers", c.publish.wait_for_subscribers);
   p.check(c.publish.wait_for_subscribers >= 0, "wait_for_subscribers", "must be >= 0");
   p.get("wait_timeout_s", c.publish.wait_timeout_s);
-  p.check(c.publish.wait_timeout_s > 0, "wait_timeout_s", "must be > 0");
+  p.check(c.publish.wait_timeout_s > 0 && c.publish.wait_timeout_s <= 86400, "wait_timeout_s", "must be in (0, 86400]");
   p.get("max_request_bytes", c.publish.max_request_bytes);
   p.check(c.publish.max_request_bytes >= 64 && c.publish.max_request_bytes <= (16 << 20), "max_request_bytes",
           "must be in [64, 16 MiB]");
   p.get("control_timeout_s", c.publish.control_timeout_s);
-  p.check(c.publish.control_timeout_s > 0, "control_timeout_s", "must be > 0");
+  p.check(c.publish.control_timeout_s > 0 && c.publish.control_timeout_s <= 3600, "control_timeout_s",
+          "must be in (0, 3600]");
   p.finish();
 
   auto rec = r.child("record");
   rec.get("path", c.record.path);
   rec.get("dir", c.record.dir);
   rec.get("queue_capacity", c.record.queue_capacity);
-  rec.check(c.record.queue_capacity >= 16, "queue_capacity", "must be >= 16");
+  rec.check(c.record.queue_capacity >= 16 && c.record.queue_capacity <= (1 << 22), "queue_capacity",
+            "must be in [16, 4194304]");
   rec.get("flush_interval_s", c.record.flush_interval_s);
-  rec.check(c.record.flush_interval_s > 0, "flush_interval_s", "must be > 0");
+  rec.check(c.record.flush_interval_s > 0 && c.record.flush_interval_s <= 3600, "flush_interval_s",
+            "must be in (0, 3600]");
   rec.get("flush_records", c.record.flush_records);
   rec.check(c.record.flush_records >= 1, "flush_records", "must be >= 1");
   rec.get("sync", c.record.sync);

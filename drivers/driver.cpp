@@ -1,6 +1,8 @@
 // Clocks and the pacer shared by every driver (driver.h).
 #include "drivers/driver.h"
 
+#include <spdlog/spdlog.h>
+
 #include <chrono>
 #include <condition_variable>
 #include <mutex>
@@ -37,6 +39,27 @@ void VirtualClock::advance_to(int64_t t_ns) {
 std::unique_ptr<Clock> make_clock(double speed) {
   if (speed > 0) return std::make_unique<SteadyClock>();
   return std::make_unique<VirtualClock>(core::now_ns());
+}
+
+bool run_driver_thread(const std::string& source, SampleSink& sink, const std::function<void()>& body) noexcept {
+  try {
+    body();
+    return true;
+  } catch (const std::exception& e) {
+    spdlog::error("{}: driver thread failed: {}", source, e.what());
+    try {
+      DriverEvent ev;
+      ev.type = DriverEventType::kError;
+      ev.source = source;
+      ev.kind = "thread_failed";
+      ev.text = source + ": driver thread failed: " + e.what();
+      sink.push_event(ev);
+    } catch (...) {  // the sink itself failing (out of memory): the log line above is all we can do
+    }
+  } catch (...) {
+    spdlog::error("{}: driver thread failed with a non-standard exception", source);
+  }
+  return false;
 }
 
 bool Pacer::wait(int64_t stream_t_ns, std::stop_token stop) {

@@ -5,6 +5,7 @@
 
 #include <atomic>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <stop_token>
@@ -119,6 +120,7 @@ class Pacer {
   Pacer(Clock& clock, double speed) : clock_(clock), speed_(speed) {}
   bool wait(int64_t stream_t_ns, std::stop_token stop);  // false when stopped
   void restart() { started_ = false; }                   // e.g. when a replay loops
+  bool started() const { return started_; }
 
  private:
   Clock& clock_;
@@ -127,6 +129,12 @@ class Pacer {
   int64_t stream_start_ns_ = 0;
   int64_t clock_start_ns_ = 0;
 };
+
+// A driver thread's body. An exception escaping it (a driver bug, an unexpected I/O error) would
+// call std::terminate and take the daemon, and the open recording's last chunk, with it; instead it
+// becomes a kError event (kind "thread_failed") on the sink and a log line, and the source ends.
+// Returns false when the body threw.
+bool run_driver_thread(const std::string& source, SampleSink& sink, const std::function<void()>& body) noexcept;
 
 // ---------------------------------------------------------------------------------------------
 // What a source expects to deliver (known up front for sim/replay; may be empty for a device

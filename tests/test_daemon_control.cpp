@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "daemon/runtime/control.h"
+#include "daemon/runtime/messages.h"
 #include "proto/topics.h"
 
 using namespace ego4o;
@@ -214,4 +215,21 @@ TEST_CASE("random bytes always get exactly one parseable reply", "[daemon][contr
   CHECK(c.wrong_parts >= static_cast<uint64_t>(n / 7));
   CHECK(c.parse_errors > 0);
   CHECK(c.oversized > 0);
+}
+
+TEST_CASE("tap's summaries print a location this build does not know as its number", "[daemon][control]") {
+  // Additive versioning lets a newer daemon send a new ImuLocation value; tap must not fail on it.
+  v1::Status st;
+  auto* known = st.add_sensors();
+  known->set_location(v1::IMU_LOCATION_LW);
+  auto* future = st.add_sensors();
+  future->set_location(static_cast<v1::ImuLocation>(42));
+  std::string text;
+  REQUIRE_NOTHROW(text = runtime::status_summary(st));
+  CHECK(text.find("\n  LW ") != std::string::npos);
+  CHECK(text.find("\n  42 ") != std::string::npos);
+  v1::ImuFrame f;
+  f.add_readings()->set_location(static_cast<v1::ImuLocation>(42));
+  REQUIRE_NOTHROW(text = runtime::imu_summary(f));
+  CHECK(text.find(" 42:acc=") != std::string::npos);
 }

@@ -4,6 +4,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <limits>
 #include <set>
 #include <thread>
 
@@ -80,6 +81,59 @@ TEST_CASE("lossless: producers wait for room instead of dropping", "[daemon][ing
   CHECK(c.imu[core::index_of(core::ImuLocation::RP)].dropped == 0);
   CHECK(c.waits > 0);
   for (int i = 0; i < n; ++i) CHECK(std::get<stream::ImuSample>(all[i].value).seq == static_cast<uint64_t>(i));
+}
+
+TEST_CASE("lossless: producers sharing one ring (events) never overfill it", "[daemon][ingest]") {
+  // Four sources push driver events into the one shared events ring; the room check and the push are
+  // one step, so nothing is dropped and the arrival numbers have no gap for ArrivalOrder to wait on.
+  IngestSink sink(16, true, 64, /*event_capacity=*/8);
+  const int per = 3000, producers = 4;
+  std::vector<std::thread> threads;
+  for (int p = 0; p < producers; ++p) {
+    threads.emplace_back([&sink, p] {
+      for (int i = 0; i < per; ++i) {
+        drivers::DriverEvent e;
+        e.host_t_ns = p * per + i;
+        sink.push_event(e);
+      }
+    });
+  }
+  std::vector<IngestItem> all;
+  while (static_cast<int>(all.size()) < per * producers) {
+    sink.wait(std::chrono::milliseconds(1));
+    sink.drain(all);
+  }
+  for (auto& t : threads) t.join();
+  CHECK(sink.counters().events.dropped == 0);
+  runtime::ArrivalOrder order;
+  order.order(all, false);
+  CHECK(all.size() == static_cast<size_t>(per * producers));
+  CHECK(order.held() == 0);
+}
+
+TEST_CASE("samples with non-finite values, a non-unit orientation or an unknown location are refused, counted",
+          "[daemon][ingest]") {
+  IngestSink sink(16, false);
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  auto good = sample(core::ImuLocation::LW, 0, 10);
+  good.q_world_sensor = core::Quat(Eigen::AngleAxisd(0.3, core::Vec3::UnitX()));
+  good.gyro_radps = stream::Vec3(0.1, 0.2, 0.3);
+  sink.push_imu(good);
+  auto bad_acc = good;
+  bad_acc.acc_mps2.y() = nan;
+  auto bad_gyro = good;
+  bad_gyro.gyro_radps->z() = std::numeric_limits<double>::infinity();
+  auto zero_q = good;
+  zero_q.q_world_sensor = core::Quat(0, 0, 0, 0);
+  auto nan_q = good;
+  nan_q.q_world_sensor = core::Quat(nan, 0, 0, 0);
+  auto bad_loc = good;
+  bad_loc.location = static_cast<core::ImuLocation>(7);
+  for (const auto& s : {bad_acc, bad_gyro, zero_q, nan_q, bad_loc}) sink.push_imu(s);
+  sink.push_imu(good);
+  std::vector<IngestItem> out;
+  CHECK(sink.drain(out) == 2);
+  CHECK(sink.counters().invalid == 5);
 }
 
 TEST_CASE("release() frees a lossless producer that nobody drains", "[daemon][ingest]") {

@@ -227,3 +227,15 @@ TEST_CASE("a stuck subscriber never blocks the daemon; nodrop makes its drops co
     }
   }
 }
+
+TEST_CASE("two drivers claiming one location are refused at startup, naming both", "[daemon][integration]") {
+  const std::string yaml = test::daemon_yaml("",
+                                             "imu:\n"
+                                             "  - driver: sim\n"
+                                             "    options: {locations: [H, LW], rate_hz: 60}\n"
+                                             "  - driver: sim\n"
+                                             "    options: {locations: [RW, H], rate_hz: 60}\n");
+  auto opt = DaemonThread::options(yaml);
+  CHECK_THROWS_WITH(runtime::Runtime(std::move(opt)),
+                    Catch::Contains("imu[1]") && Catch::Contains("location H is already read by imu[0] (sim)"));
+}

@@ -212,6 +212,22 @@ TEST_CASE("the writer flushes every N records and every interval, so a crash kee
   CHECK_THROWS_AS(w.write(sample(0)), RecordingError);  // after close
 }
 
+TEST_CASE("the writer never overwrites an existing file", "[recording]") {
+  const auto dir = test::temp_dir("rec_no_overwrite");
+  const auto p = (dir / "kept.e4rec").string();
+  {
+    RecordingWriter w(p, WriterOptions{});
+    for (int i = 0; i < 5; ++i) w.write(sample(i));
+    w.close();
+  }
+  const auto size = fs::file_size(p);
+  CHECK_THROWS_WITH(RecordingWriter(p, WriterOptions{}), Catch::Contains("kept.e4rec: already exists"));
+  CHECK(fs::file_size(p) == size);
+  RecordingReader r(p);
+  CHECK(count_imu(r.read_all()) == 5);
+  CHECK(r.report().clean_end);
+}
+
 TEST_CASE("a file cut at any byte of its last chunk replays up to the last whole chunk", "[recording]") {
   const auto dir = test::temp_dir("rec_trunc");
   const auto p = dir / "t.e4rec";

@@ -139,7 +139,16 @@ ControlServer::~ControlServer() { stop(); }
 std::string ControlServer::endpoint() const { return last_endpoint(s_->router); }
 
 void ControlServer::start() {
-  thread_ = std::jthread([this](std::stop_token st) { run(st); });
+  // An exception here (zmq::error_t from a socket or the monitor) must not reach std::terminate: the
+  // runtime sees failed() and shuts down in order, closing the recording.
+  thread_ = std::jthread([this](std::stop_token st) {
+    try {
+      run(st);
+    } catch (const std::exception& e) {
+      spdlog::error("control thread failed: {}", e.what());
+      failed_.store(true, std::memory_order_release);
+    }
+  });
 }
 
 void ControlServer::stop() {
@@ -163,6 +172,7 @@ void ControlServer::run(std::stop_token st) {
     } catch (const zmq::error_t& e) {
       if (e.num() == EINTR) continue;
       spdlog::error("control: poll failed: {}", e.what());
+      failed_.store(true, std::memory_order_release);
       break;
     }
     if (items[1].revents & ZMQ_POLLIN) monitor.drain();

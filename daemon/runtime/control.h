@@ -94,6 +94,8 @@ class ControlServer {
   void stop();  // joins; the socket is closed with linger 0
   const SocketCounters& socket_counters() const { return sockets_; }
   std::string endpoint() const;  // the bound endpoint (resolved port for tcp://...:0)
+  // The control thread ended on an error (a socket or monitor failure); the runtime then stops.
+  bool failed() const { return failed_.load(std::memory_order_acquire); }
 
  private:
   void run(std::stop_token st);
@@ -101,6 +103,7 @@ class ControlServer {
   std::unique_ptr<Sockets> s_;
   ControlDispatcher& dispatcher_;
   SocketCounters sockets_;
+  std::atomic<bool> failed_{false};
   std::jthread thread_;
 };
 

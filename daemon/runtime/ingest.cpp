@@ -1,7 +1,10 @@
 // IngestSink: arrival-ordered items in per-sensor rings, drop-oldest (live) or waiting for room (lossless).
 #include "daemon/runtime/ingest.h"
 
+#include <spdlog/spdlog.h>
+
 #include <algorithm>
+#include <cmath>
 #include <iterator>
 
 namespace ego4o::runtime {
@@ -21,22 +24,58 @@ void IngestSink::signal() {
 
 template <typename Ring>
 void IngestSink::push_into(Ring& ring, IngestItem item) {
-  if (lossless_ && ring.size() >= ring.capacity()) {
+  if (!lossless_) {
+    item.order = order_.fetch_add(1, std::memory_order_relaxed);
+    ring.push(std::move(item));
+    signal();
+    return;
+  }
+  // Producers hold mu_ from the room check to the push: only the pipeline's drain (which never takes
+  // mu_ to pop) can change the ring meanwhile, and it only makes room.
+  std::unique_lock lock(mu_);
+  if (ring.size() >= ring.capacity()) {
     waits_.fetch_add(1, std::memory_order_relaxed);
-    std::unique_lock lock(mu_);
     signalled_ = true;  // make sure the pipeline is awake to drain
     data_cv_.notify_one();
     room_cv_.wait(lock, [&] { return released_ || ring.size() < ring.capacity(); });
   }
   item.order = order_.fetch_add(1, std::memory_order_relaxed);
   ring.push(std::move(item));
-  signal();
+  signalled_ = true;
+  lock.unlock();
+  data_cv_.notify_one();
 }
 
-void IngestSink::push_imu(const stream::ImuSample& s) {
+namespace {
+
+bool finite(const stream::Vec3& v) { return v.allFinite(); }
+
+// What push_imu accepts (see the class comment); the bound on |q| leaves room for float rounding
+// and drivers that normalise lazily, while a zero or garbage quaternion fails.
+bool valid_sample(const stream::ImuSample& s) {
   const int loc = core::index_of(s.location);
-  if (loc < 0 || loc >= core::kNumImuLocations) return;  // a driver bug; never index out of range
-  push_into(*imu_[loc], IngestItem{0, s.host_t_ns, s});
+  if (loc < 0 || loc >= core::kNumImuLocations) return false;
+  if (!finite(s.acc_mps2)) return false;
+  if (s.gyro_radps && !finite(*s.gyro_radps)) return false;
+  if (s.q_world_sensor) {
+    const double n = s.q_world_sensor->norm();
+    if (!std::isfinite(n) || n < 0.9 || n > 1.1) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+void IngestSink::push_imu(const stream::ImuSample& s) {
+  if (!valid_sample(s)) {
+    if (invalid_.fetch_add(1, std::memory_order_relaxed) == 0) {
+      spdlog::warn("sensor {} (location index {}): refused a sample with a non-finite value, a non-unit "
+                   "orientation or an unknown location; further ones are only counted (invalid_sample)",
+                   s.sensor_id, static_cast<int>(core::index_of(s.location)));
+    }
+    return;
+  }
+  push_into(*imu_[core::index_of(s.location)], IngestItem{0, s.host_t_ns, s});
 }
 
 void IngestSink::push_frame(const stream::CameraFrame& f) {
@@ -81,6 +120,7 @@ IngestCounters IngestSink::counters() const {
   c.camera = camera_.counters();
   c.events = events_.counters();
   c.waits = waits_.load(std::memory_order_relaxed);
+  c.invalid = invalid_.load(std::memory_order_relaxed);
   return c;
 }
 

@@ -29,7 +29,8 @@ struct IngestCounters {
   std::array<stream::QueueCounters, core::kNumImuLocations> imu{};  // per location ring
   stream::QueueCounters camera;
   stream::QueueCounters events;
-  uint64_t waits = 0;  // lossless pushes that had to wait for room
+  uint64_t waits = 0;     // lossless pushes that had to wait for room
+  uint64_t invalid = 0;   // IMU samples refused at the sink (see IngestSink::push_imu)
 };
 
 // Thread-safe sink for every source (driver threads push, the pipeline thread drains).
@@ -40,7 +41,12 @@ struct IngestCounters {
 //    camera's fixed BufferPool is never held by queued frames.
 //  - lossless (stream.deterministic): a push into a full ring waits for the pipeline to drain it
 //    instead of dropping, which only a replay or a virtual-clock source can afford; release()
-//    ends every wait (shutdown), after which full rings drop again.
+//    ends every wait (shutdown), after which full rings drop again. The room check and the push
+//    happen under one lock, so two producers sharing a ring (the events ring) cannot overfill it.
+//  - An IMU sample with a non-finite acceleration, gyro or orientation, a quaternion far from unit
+//    length, or a location outside the five is refused and counted (Status error `invalid_sample`):
+//    one NaN would pass every calibration check (comparisons with NaN are false) and poison every
+//    pose after it.
 class IngestSink final : public drivers::SampleSink {
  public:
   IngestSink(size_t ring_capacity, bool lossless, size_t camera_capacity = 64, size_t event_capacity = 1024);
@@ -70,6 +76,7 @@ class IngestSink final : public drivers::SampleSink {
   stream::DropOldestRing<IngestItem> events_;
   std::atomic<uint64_t> order_{0};
   std::atomic<uint64_t> waits_{0};
+  std::atomic<uint64_t> invalid_{0};
 
   std::mutex mu_;  // guards the two flags below; the condition variables use it
   std::condition_variable data_cv_;

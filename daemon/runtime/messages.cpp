@@ -175,6 +175,15 @@ std::string pose_summary(const v1::Pose& p) {
       xyz(p.joint_positions_m(), core::kRFoot), p.confidence());
 }
 
+// "LW" for IMU_LOCATION_LW; the number for a value this build does not know (a newer daemon may add
+// locations, which the additive versioning rules allow).
+static std::string location_text(v1::ImuLocation l) {
+  const std::string name = v1::ImuLocation_Name(l);
+  const std::string prefix = "IMU_LOCATION_";
+  if (name.size() > prefix.size() && name.compare(0, prefix.size(), prefix) == 0) return name.substr(prefix.size());
+  return std::to_string(static_cast<int>(l));
+}
+
 std::string status_summary(const v1::Status& s) {
   std::string out = fmt::format(
       "status seq={} up={:.1f}s v{} {} active={} enabled={} calibration={} ({:.0f}%) poses={} publish_drops={} "
@@ -185,7 +194,7 @@ std::string status_summary(const v1::Status& s) {
       s.model_latency().p50_ms(), s.model_latency().p99_ms());
   for (const auto& x : s.sensors()) {
     out += fmt::format("\n  {:<3} id={} {} {} rate={:.1f}Hz samples={} ring_drops={} seq_gaps={} late={} age={:.0f}ms",
-                       v1::ImuLocation_Name(x.location()).substr(std::string("IMU_LOCATION_").size()), x.sensor_id(),
+                       location_text(x.location()), x.sensor_id(),
                        x.driver(), x.present() ? (x.calibrated() ? "present,calibrated" : "present") : "absent",
                        x.rate_hz(), x.samples(), x.ring_drops(), x.seq_gaps(), x.late(), x.last_sample_age_ms());
   }
@@ -209,7 +218,7 @@ std::string imu_summary(const v1::ImuFrame& f) {
   std::string out =
       fmt::format("imu seq={} frame={} present={}", f.seq(), f.frame_index(), mask_text(f.present_sensors()));
   for (const auto& r : f.readings()) {
-    out += fmt::format(" {}:acc=({:+.2f},{:+.2f},{:+.2f})", v1::ImuLocation_Name(r.location()).substr(13),
+    out += fmt::format(" {}:acc=({:+.2f},{:+.2f},{:+.2f})", location_text(r.location()),
                        r.acc_world_mps2().x(), r.acc_world_mps2().y(), r.acc_world_mps2().z());
   }
   return out;

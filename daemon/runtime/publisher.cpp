@@ -45,7 +45,16 @@ Publisher::~Publisher() { stop(); }
 std::string Publisher::endpoint() const { return last_endpoint(s_->xpub); }
 
 void Publisher::start() {
-  thread_ = std::jthread([this](std::stop_token st) { run(st); });
+  // An exception here (zmq::error_t from a socket or the monitor) must not reach std::terminate: the
+  // runtime sees failed() and shuts down in order, closing the recording.
+  thread_ = std::jthread([this](std::stop_token st) {
+    try {
+      run(st);
+    } catch (const std::exception& e) {
+      spdlog::error("publisher thread failed: {}", e.what());
+      failed_.store(true, std::memory_order_release);
+    }
+  });
 }
 
 void Publisher::open() { open_.store(true); }

@@ -83,6 +83,8 @@ class Publisher {
   LatencyTracker& latency() { return latency_; }
   const SocketCounters& socket_counters() const { return sockets_; }
   std::string endpoint() const;
+  // The publishing thread ended on an error (a socket or monitor failure); the runtime then stops.
+  bool failed() const { return failed_.load(std::memory_order_acquire); }
 
  private:
   void run(std::stop_token st);
@@ -101,6 +103,7 @@ class Publisher {
   std::atomic<uint64_t> sent_[4];
   std::atomic<uint64_t> delivered_[4];
   std::atomic<bool> open_{false};
+  std::atomic<bool> failed_{false};
   std::atomic<uint64_t> attempts_{0}, refused_{0}, subscriptions_{0}, unsubscriptions_{0};
   std::jthread thread_;
 };

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <bit>
 #include <ctime>
+#include <filesystem>
 #include <zmq.hpp>
 
 #include "daemon/runtime/config_map.h"
@@ -14,6 +15,7 @@
 #include "daemon/version.h"
 #include "drivers/registry.h"
 #include "pipeline/core/clock.h"
+#include "pipeline/core/config.h"
 #include "proto/topics.h"
 
 namespace ego4o::runtime {
@@ -30,8 +32,12 @@ std::string default_recording_name(const std::string& dir) {
   std::tm tm{};
   localtime_r(&t, &tm);
   char buf[64];
-  std::strftime(buf, sizeof buf, "ego4o-%Y%m%d-%H%M%S.e4rec", &tm);
-  return dir.empty() ? std::string(buf) : dir + "/" + buf;
+  std::strftime(buf, sizeof buf, "ego4o-%Y%m%d-%H%M%S", &tm);
+  const std::string stem = dir.empty() ? std::string(buf) : dir + "/" + buf;
+  // Two recordings started within one second get -1, -2, ... (the writer refuses to overwrite).
+  std::string path = stem + ".e4rec";
+  for (int n = 1; std::filesystem::exists(path) && n < 1000; ++n) path = stem + "-" + std::to_string(n) + ".e4rec";
+  return path;
 }
 
 }  // namespace
@@ -74,6 +80,21 @@ Runtime::Runtime(RuntimeOptions opt)
   }
   for (auto& s : opt_.extra_sources) imu_sources_.push_back(std::move(s));
   opt_.extra_sources.clear();
+  // One source per location: two interleaved into one ring would read as one sensor jumping between two.
+  std::array<int, core::kNumImuLocations> owner;
+  owner.fill(-1);
+  for (size_t k = 0; k < imu_sources_.size(); ++k) {
+    for (const auto& info : imu_sources_[k]->sensors()) {
+      const int i = core::index_of(info.location);
+      if (owner[i] >= 0 && owner[i] != static_cast<int>(k)) {
+        throw core::ConfigError(cfg_.source_file, k < cfg_.imu.size() ? cfg_.imu[k].line : 0,
+                                "imu[" + std::to_string(k) + "]",
+                                "location " + loc_code(i) + " is already read by imu[" + std::to_string(owner[i]) +
+                                    "] (" + imu_sources_[owner[i]]->name() + "); each location takes one sensor");
+      }
+      owner[i] = static_cast<int>(k);
+    }
+  }
   for (const auto& src : imu_sources_) {
     for (const auto& info : src->sensors()) {
       const int i = core::index_of(info.location);
@@ -184,6 +205,7 @@ RunResult Runtime::run(std::optional<double> for_s, SignalWaiter* signals) {
       for (auto& s : camera_sources_) all = all && s->finished();
       if (all) request_stop("every source finished");
     }
+    if (publisher_->failed() || control_->failed()) failed_ = true;
     if (failed_.load()) request_stop("a runtime thread failed");
   }
   std::string reason;
@@ -315,8 +337,9 @@ std::string Runtime::open_recording(const std::string& path_in) {
     std::lock_guard lock(recorder_mu_);
     recorder_ = r;
   }
-  // What a replay needs to start where this recording starts (docs/DAEMON.md "Recording").
-  const int64_t t = work_.data_t_ns;
+  // What a replay needs to start where this recording starts (docs/DAEMON.md "Recording"). Before the
+  // first sample the data clock is still 0; a live daemon's data time is the steady clock, so stamp with it.
+  const int64_t t = work_.data_t_ns > 0 || lossless_ ? work_.data_t_ns : core::now_ns();
   record(replay::TextRecord{replay::RecordType::kConfig, t, "yaml", cfg_.yaml_text});
   if (!work_.description.empty())
     record(replay::TextRecord{replay::RecordType::kDescription, t, "", work_.description});
@@ -696,6 +719,7 @@ v1::Status Runtime::build_status(bool close_period) {
   add_error(st, "resampler_skipped_frames", b.frames_skipped);
   add_error(st, "tokenizer_discarded_frames", b.frames_discarded);
   add_error(st, "late_samples", b.late);
+  add_error(st, "invalid_sample", ing.invalid);
   uint64_t drv_drops = 0, drv_parse = 0;
   for (const auto& s : imu_sources_) {
     const auto d = s->stats();

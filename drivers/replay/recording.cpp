@@ -79,8 +79,13 @@ RecordingWriter::RecordingWriter(const std::string& path, WriterOptions opt, int
     throw RecordingError(path_ + ": max_chunk_bytes must be in (0, 32 MiB]");
   }
   interval_ns_ = core::s_to_ns(opt_.flush_interval_s);
-  file_.reset(std::fopen(path_.c_str(), "wb"));
-  if (!file_) throw RecordingError(path_ + ": cannot create the recording: " + errno_text());
+  // Create-only ("x"): a recording is never overwritten, whether by a name chosen twice in one second,
+  // a control request naming an old recording, or a replay recording onto its own input.
+  file_.reset(std::fopen(path_.c_str(), "wbx"));
+  if (!file_) {
+    if (errno == EEXIST) throw RecordingError(path_ + ": already exists; recordings are never overwritten");
+    throw RecordingError(path_ + ": cannot create the recording: " + errno_text());
+  }
   if (start_host_t_ns == 0) start_host_t_ns = now();
   std::vector<uint8_t> h;
   LeWriter w(h);

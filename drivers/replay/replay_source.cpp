@@ -70,7 +70,9 @@ void ReplaySource::start(SampleSink& sink) {
   if (started_) throw std::logic_error("replay: start() called twice");
   started_ = true;
   spdlog::info("replay: {} at speed {}{}", cfg_.path, cfg_.speed, cfg_.loop ? ", looping" : "");
-  thread_ = std::jthread([this, &sink](std::stop_token stop) { run(stop, sink); });
+  thread_ = std::jthread([this, &sink](std::stop_token stop) {
+    if (!run_driver_thread(name(), sink, [&] { run(stop, sink); })) finished_.store(true, std::memory_order_release);
+  });
 }
 
 void ReplaySource::stop() {
@@ -160,7 +162,10 @@ bool ReplaySource::play_pass(std::stop_token stop, SampleSink& sink, Pacer& pace
     } else if (auto* t = std::get_if<replay::TextRecord>(&*rec)) {
       if (!cfg_.text) continue;
       const int64_t t_ns = t->host_t_ns + t_shift_ns_;
-      if (!pacer.wait(t_ns, stop)) return false;
+      // Text ahead of the first sample (the config and description written when recording started) goes
+      // out at once: its stamp comes from the recorder's data clock, which may not have started yet (0),
+      // and pacing from it would sleep for the recording machine's uptime.
+      if (pacer.started() && !pacer.wait(t_ns, stop)) return false;
       last_t_ns_ = t_ns;
       DriverEvent ev;
       ev.type = DriverEventType::kRecordedText;

@@ -58,7 +58,9 @@ class SimCamera final : public CameraSource {
   void start(SampleSink& sink) override {
     if (thread_.joinable() || started_) throw std::logic_error("sim-camera: start() called twice");
     started_ = true;
-    thread_ = std::jthread([this, &sink](std::stop_token stop) { run(stop, sink); });
+    thread_ = std::jthread([this, &sink](std::stop_token stop) {
+      if (!run_driver_thread(name(), sink, [&] { run(stop, sink); })) finished_.store(true, std::memory_order_release);
+    });
   }
   void stop() override {
     if (thread_.joinable()) {

@@ -57,7 +57,7 @@ void SimConfig::validate() const {
   if (motion_fps < 0) bad("motion_fps", "must be >= 0");
   if (!(timestamp_jitter_ms >= 0)) bad("timestamp_jitter_ms", "must be >= 0");
   if (!(speed >= 0) || !std::isfinite(speed)) bad("speed", "must be >= 0 (0 = as fast as possible)");
-  if (!(duration_s >= 0)) bad("duration_s", "must be >= 0 (0 = forever / one pass)");
+  if (!(duration_s >= 0 && duration_s <= 1e7)) bad("duration_s", "must be in [0, 1e7] (0 = forever / one pass)");
   if (!(device_tick_hz > 0)) bad("device_tick_hz", "must be > 0");
   if (device_tick_bits < 2 || device_tick_bits > 62) bad("device_tick_bits", "must be in [2, 62]");
   if (device_tick_bits < 62 && device_tick_start >= (uint64_t{1} << device_tick_bits)) {
@@ -170,7 +170,7 @@ void SimCameraConfig::validate() const {
     bad("format", "must be gray8 or rgb8");
   if (pool_buffers < 1 || pool_buffers > 256) bad("pool_buffers", "must be in [1, 256]");
   if (!(speed >= 0) || !std::isfinite(speed)) bad("speed", "must be >= 0 (0 = as fast as possible)");
-  if (!(duration_s >= 0)) bad("duration_s", "must be >= 0 (0 = forever)");
+  if (!(duration_s >= 0 && duration_s <= 1e7)) bad("duration_s", "must be in [0, 1e7] (0 = forever)");
 }
 
 SimCameraConfig load_sim_camera_config(const DriverOptions& opt) {

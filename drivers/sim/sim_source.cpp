@@ -32,7 +32,9 @@ class SimSource final : public ImuSource {
     started_ = true;
     spdlog::info("sim: {} sensor(s) at {} Hz, motion {} ({} ticks per pass), speed {}", cfg_.locations.size(),
                  cfg_.rate_hz, cfg_.motion, wearer_.clip_ticks(), cfg_.speed);
-    thread_ = std::jthread([this, &sink](std::stop_token stop) { run(stop, sink); });
+    thread_ = std::jthread([this, &sink](std::stop_token stop) {
+      if (!run_driver_thread(name(), sink, [&] { run(stop, sink); })) finished_.store(true, std::memory_order_release);
+    });
   }
 
   void stop() override {
