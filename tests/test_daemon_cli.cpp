@@ -229,3 +229,25 @@ TEST_CASE("a recording daemon killed with SIGKILL leaves a readable file that re
   INFO("replay stderr: " << test::read_text(dir / "rep.err"));
   CHECK(*rc == 0);
 }
+
+TEST_CASE("a recording daemon whose terminal hangs up (SIGHUP) stops cleanly and closes the file",
+          "[daemon][integration][cli]") {
+  const auto dir = test::daemon_temp_dir("daemon_cli_hup");
+  const std::string rec = (dir / "hup.e4rec").string();
+  const auto ep = test::free_endpoints();
+  Child record(
+      {kExe, "record", "--config", "configs/test-serve.yaml", "--out", rec, "--pub", ep.pub, "--control", ep.ctl},
+      (dir / "rec.out").string(), (dir / "rec.err").string());
+  Child tap({kExe, "tap", "--endpoint", ep.pub, "--count", "10", "--timeout-s", "10"}, (dir / "tap.out").string(),
+            (dir / "tap.err").string());
+  REQUIRE(tap.wait(15.0) == std::optional<int>(0));
+  record.signal(SIGHUP);
+  const auto rc = record.wait(10.0);
+  REQUIRE(rc);
+  INFO("record stderr: " << test::read_text(dir / "rec.err"));
+  CHECK(*rc == 0);
+  replay::RecordingReader r(rec);
+  while (r.next()) {
+  }
+  CHECK(r.report().clean_end);  // the footer was written
+}

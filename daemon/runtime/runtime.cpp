@@ -172,7 +172,7 @@ RunResult Runtime::run(std::optional<double> for_s, SignalWaiter* signals) {
 
   auto wait_step = [&](std::chrono::milliseconds d) -> bool {  // true when a stop is due
     if (signals) {
-      if (auto sig = signals->wait(d)) request_stop(*sig == SIGINT ? "SIGINT" : "SIGTERM");
+      if (auto sig = signals->wait(d)) request_stop(*sig == SIGINT ? "SIGINT" : *sig == SIGTERM ? "SIGTERM" : "SIGHUP");
     } else {
       std::unique_lock lock(stop_mu_);
       stop_cv_.wait_for(lock, d, [&] { return stop_requested_; });

@@ -12,17 +12,26 @@ SignalWaiter::SignalWaiter() {
   sigemptyset(&set_);
   sigaddset(&set_, SIGINT);
   sigaddset(&set_, SIGTERM);
+  sigaddset(&set_, SIGHUP);  // the terminal went away: stop cleanly, so the recording gets its footer
   pthread_sigmask(SIG_BLOCK, &set_, &old_);
+  // A write to a closed pipe (stderr piped into a pager that quit) must be an EPIPE error, not a kill.
+  struct sigaction ignore {};
+  ignore.sa_handler = SIG_IGN;
+  sigemptyset(&ignore.sa_mask);
+  sigaction(SIGPIPE, &ignore, &old_pipe_);
 }
 
-SignalWaiter::~SignalWaiter() { pthread_sigmask(SIG_SETMASK, &old_, nullptr); }
+SignalWaiter::~SignalWaiter() {
+  sigaction(SIGPIPE, &old_pipe_, nullptr);
+  pthread_sigmask(SIG_SETMASK, &old_, nullptr);
+}
 
 std::optional<int> SignalWaiter::wait(std::chrono::milliseconds timeout) {
   timespec ts{};
   ts.tv_sec = static_cast<time_t>(timeout.count() / 1000);
   ts.tv_nsec = static_cast<long>((timeout.count() % 1000) * 1'000'000);
   const int sig = sigtimedwait(&set_, nullptr, &ts);
-  if (sig == SIGINT || sig == SIGTERM) return sig;
+  if (sig == SIGINT || sig == SIGTERM || sig == SIGHUP) return sig;
   return std::nullopt;  // timeout (EAGAIN) or EINTR
 }
 

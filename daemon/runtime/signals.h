@@ -1,4 +1,4 @@
-// SIGINT/SIGTERM as values to wait for (sigtimedwait), not handlers: no global state, no async-signal hazards.
+// SIGINT/SIGTERM/SIGHUP as values to wait for (sigtimedwait), not handlers: no global state, no async-signal hazards.
 #pragma once
 
 #include <chrono>
@@ -8,7 +8,7 @@
 
 namespace ego4o::runtime {
 
-// Blocks SIGINT and SIGTERM in the constructing thread; threads created afterwards inherit the
+// Blocks SIGINT, SIGTERM and SIGHUP in the constructing thread, and ignores SIGPIPE while it lives; threads created afterwards inherit the
 // mask, so the signals stay pending for wait(). Construct it first, before any thread exists
 // (the ZeroMQ context starts I/O threads). The destructor restores the previous mask.
 class SignalWaiter {
@@ -18,12 +18,13 @@ class SignalWaiter {
   SignalWaiter(const SignalWaiter&) = delete;
   SignalWaiter& operator=(const SignalWaiter&) = delete;
 
-  // The signal number if SIGINT or SIGTERM arrived within `timeout`.
+  // The signal number if SIGINT, SIGTERM or SIGHUP arrived within `timeout`.
   std::optional<int> wait(std::chrono::milliseconds timeout);
 
  private:
   sigset_t set_{};
   sigset_t old_{};
+  struct sigaction old_pipe_ {};
 };
 
 }  // namespace ego4o::runtime
