@@ -223,6 +223,11 @@ TEST_CASE("deterministic runs and their replays agree, and start_recording mid-r
                              REQUIRE(rep);
                              CHECK(rep->ok());
                              CHECK_FALSE(rep->status().recording().active());
+                             r.mutable_start_recording()->set_path(mid);  // never overwritten
+                             rep = ctl.request(r);
+                             REQUIRE(rep);
+                             CHECK_FALSE(rep->ok());
+                             CHECK_THAT(rep->error(), Catch::Contains("already exists"));
                              r.mutable_start_recording()->set_path("/proc/ego4o-cannot-write-here.e4rec");
                              rep = ctl.request(r);
                              REQUIRE(rep);

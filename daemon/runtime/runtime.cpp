@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <bit>
+#include <charconv>
 #include <ctime>
 #include <filesystem>
 #include <zmq.hpp>
@@ -411,10 +412,16 @@ void Runtime::apply_recorded_text(const drivers::DriverEvent& e) {
       record(replay::TextRecord{replay::RecordType::kEvent, work_.data_t_ns, "calibrate", ""});
       begin_calibration("recorded calibrate");
     } else if (e.kind == "set_active_sensors") {
-      try {
-        apply_active_sensors(static_cast<core::ImuMask>(std::stoul(e.text)), true);
-      } catch (const std::exception&) {
-        spdlog::warn("replay: bad set_active_sensors record '{}'", e.text);
+      // The whole text must be a mask of the five bits ("12abc" or "99" is a damaged record).
+      unsigned mask = 0;
+      const char* end = e.text.data() + e.text.size();
+      const auto [ptr, ec] = std::from_chars(e.text.data(), end, mask);
+      if (ec == std::errc() && ptr == end && !e.text.empty() && mask <= core::kAllImus) {
+        apply_active_sensors(static_cast<core::ImuMask>(mask), true);
+      } else {
+        ++work_.recorded_bad_records;
+        spdlog::warn("{}: bad set_active_sensors record '{}' at t={} ns; skipped (counted as driver_parse_error)",
+                     e.source, e.text, e.host_t_ns);
       }
     }
   }
@@ -732,7 +739,7 @@ v1::Status Runtime::build_status(bool close_period) {
     drv_parse += d.parse_errors;
   }
   add_error(st, "driver_drop", drv_drops);
-  add_error(st, "driver_parse_error", drv_parse);
+  add_error(st, "driver_parse_error", drv_parse + b.recorded_bad_records);
   add_error(st, "driver_error", b.driver_errors);
   st.set_calibration(b.calibration);
   st.set_calibration_progress(b.calibration_progress);
