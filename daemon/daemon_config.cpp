@@ -34,6 +34,7 @@ DaemonConfig parse(core::ConfigReader r) {
   r.check(std::find(levels.begin(), levels.end(), c.log_level) != levels.end(), "log_level",
           "must be one of trace, debug, info, warn, error, off");
   r.get("description", c.description);
+  r.check(c.description.size() <= 4096, "description", "must be at most 4096 bytes (as set_description over the control socket)");
 
   auto m = r.child("model");
   m.get("dir", c.model.dir);
