@@ -214,6 +214,8 @@ RunResult Runtime::run(std::optional<double> for_s, SignalWaiter* signals) {
     std::lock_guard lock(stop_mu_);
     reason = stop_reason_;
   }
+  // The orderly stop can take a while (a slow drain, a long linger); a second Ctrl-C ends it at once.
+  if (signals) signals->allow_forced_quit();
   shutdown_in_order(reason);
   return {failed_.load() ? 1 : 0, reason};
 }
@@ -222,7 +224,7 @@ RunResult Runtime::run(std::optional<double> for_s, SignalWaiter* signals) {
 // sockets go last (STYLE.md "Shutdown stops producers first, drains, then frees").
 void Runtime::shutdown_in_order(const std::string& reason) {
   if (stopping_.exchange(true)) return;
-  spdlog::info("stopping: {}", reason);
+  spdlog::info("stopping: {} (a second Ctrl-C quits at once, losing at most record.flush_interval_s)", reason);
   for (auto& s : imu_sources_) s->stop();  // 1. no sink call after this returns
   for (auto& s : camera_sources_) s->stop();
   sink_->release();    //    (nothing waits any more; belt and braces)

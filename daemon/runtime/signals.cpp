@@ -35,4 +35,15 @@ std::optional<int> SignalWaiter::wait(std::chrono::milliseconds timeout) {
   return std::nullopt;  // timeout (EAGAIN) or EINTR
 }
 
+void SignalWaiter::allow_forced_quit() {
+  struct sigaction dfl {};
+  dfl.sa_handler = SIG_DFL;
+  sigemptyset(&dfl.sa_mask);
+  sigaction(SIGINT, &dfl, nullptr);
+  sigset_t intr;
+  sigemptyset(&intr);
+  sigaddset(&intr, SIGINT);
+  pthread_sigmask(SIG_UNBLOCK, &intr, nullptr);
+}
+
 }  // namespace ego4o::runtime

@@ -21,6 +21,11 @@ class SignalWaiter {
   // The signal number if SIGINT, SIGTERM or SIGHUP arrived within `timeout`.
   std::optional<int> wait(std::chrono::milliseconds timeout);
 
+  // Unblocks SIGINT in the calling thread with its default action, so that a second Ctrl-C during
+  // the orderly shutdown kills the process (the usual "press again to force"). Other threads keep it
+  // blocked, so the kernel delivers it to this one.
+  void allow_forced_quit();
+
  private:
   sigset_t set_{};
   sigset_t old_{};
