@@ -7,6 +7,7 @@
 #include "drivers/sim/motion_source.h"
 #include "drivers/sim/sim.h"
 #include "drivers/sim/wearer.h"
+#include "pipeline/core/config.h"
 
 namespace ego4o::drivers::sim {
 
@@ -91,7 +92,19 @@ std::unique_ptr<ImuSource> make_sim_source(const SimConfig& cfg, Clock* clock) {
 }
 
 std::unique_ptr<ImuSource> make_sim_source(const DriverOptions& opt) {
-  return make_sim_source(load_sim_config(opt), opt.clock);
+  const SimConfig cfg = load_sim_config(opt);
+  try {
+    return make_sim_source(cfg, opt.clock);
+  } catch (const core::ConfigError&) {
+    throw;
+  } catch (const std::exception& e) {
+    // The motion is the part read from outside (a builtin name or a mocap file): name its key.
+    const std::string file = opt.source_file.empty() ? "<string>" : opt.source_file;
+    int line = opt.line;
+    if (opt.options && opt.options.IsMap() && opt.options["motion"]) line = opt.options["motion"].Mark().line + 1;
+    throw core::ConfigError(file, line, opt.key_path.empty() ? "motion" : opt.key_path + ".motion",
+                            std::string("cannot be simulated: ") + e.what());
+  }
 }
 
 }  // namespace ego4o::drivers::sim
