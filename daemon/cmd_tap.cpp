@@ -123,6 +123,7 @@ int run_tap(const TapArgs& a) {
       std::cout << text << "\n";
     }
     std::cout.flush();
+    if (!std::cout) return 0;  // the reader went away (`tap | head`): SIGPIPE is ignored, so stop here
     ++received;
   }
   return 0;

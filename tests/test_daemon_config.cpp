@@ -132,7 +132,7 @@ TEST_CASE("runtime keys are validated with file, line and key", "[daemon][config
   CHECK_THAT(err("publish:\n  control_timeout_s: 1.0e10\n"), Catch::Contains("publish.control_timeout_s"));
   CHECK_THAT(err("publish:\n  status_period_s: 1.0e-10\n"), Catch::Contains("publish.status_period_s"));
   CHECK_THAT(err("publish:\n  status_period_s: .inf\n"), Catch::Contains("publish.status_period_s"));
-  CHECK_THAT(err("stream:\n  ring_capacity: 100000000000\n"), Catch::Contains("stream.ring_capacity"));
+  CHECK_THAT(err("stream:\n  ring_capacity: 2000000\n"), Catch::Contains("stream.ring_capacity"));
   CHECK_THAT(err("record:\n  flush_interval_s: .nan\n"), Catch::Contains("record.flush_interval_s"));
   CHECK_THAT(err("description: " + std::string(5000, 'a') + "\n"), Catch::Contains("t.yaml:1") && Catch::Contains("description"));
   CHECK(err("publish:\n  nodrop: true\n  wait_for_subscribers: 2\n") == "no error");

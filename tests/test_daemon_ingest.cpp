@@ -99,11 +99,17 @@ TEST_CASE("lossless: producers sharing one ring (events) never overfill it", "[d
     });
   }
   std::vector<IngestItem> all;
-  while (static_cast<int>(all.size()) < per * producers) {
+  // A drop would leave the count short forever: stop draining once the producers are done instead.
+  std::atomic<int> done{0};
+  std::thread joiner([&] {
+    for (auto& t : threads) t.join();
+    done = 1;
+  });
+  while (!done.load() || sink.drain(all) > 0) {
     sink.wait(std::chrono::milliseconds(1));
     sink.drain(all);
   }
-  for (auto& t : threads) t.join();
+  joiner.join();
   CHECK(sink.counters().events.dropped == 0);
   runtime::ArrivalOrder order;
   order.order(all, false);

@@ -53,6 +53,7 @@ void Publisher::start() {
     } catch (const std::exception& e) {
       spdlog::error("publisher thread failed: {}", e.what());
       failed_.store(true, std::memory_order_release);
+      queue_.close();  // a blocking (deterministic) producer must not wait forever for this thread
     }
   });
 }

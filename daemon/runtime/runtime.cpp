@@ -37,7 +37,8 @@ std::string default_recording_name(const std::string& dir) {
   const std::string stem = dir.empty() ? std::string(buf) : dir + "/" + buf;
   // Two recordings started within one second get -1, -2, ... (the writer refuses to overwrite).
   std::string path = stem + ".e4rec";
-  for (int n = 1; std::filesystem::exists(path) && n < 1000; ++n) path = stem + "-" + std::to_string(n) + ".e4rec";
+  std::error_code ec;  // an unreadable dir: the writer's own error says why, inside the caller's try
+  for (int n = 1; std::filesystem::exists(path, ec) && n < 1000; ++n) path = stem + "-" + std::to_string(n) + ".e4rec";
   return path;
 }
 

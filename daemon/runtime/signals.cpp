@@ -22,6 +22,7 @@ SignalWaiter::SignalWaiter() {
 }
 
 SignalWaiter::~SignalWaiter() {
+  if (forced_quit_armed_) sigaction(SIGINT, &old_int_, nullptr);
   sigaction(SIGPIPE, &old_pipe_, nullptr);
   pthread_sigmask(SIG_SETMASK, &old_, nullptr);
 }
@@ -36,6 +37,12 @@ std::optional<int> SignalWaiter::wait(std::chrono::milliseconds timeout) {
 }
 
 void SignalWaiter::allow_forced_quit() {
+  if (forced_quit_armed_) return;
+  struct sigaction old {};
+  sigaction(SIGINT, nullptr, &old);
+  if (old.sa_handler == SIG_IGN) return;  // started with SIGINT ignored (nohup, a script's background job)
+  old_int_ = old;
+  forced_quit_armed_ = true;
   struct sigaction dfl {};
   dfl.sa_handler = SIG_DFL;
   sigemptyset(&dfl.sa_mask);

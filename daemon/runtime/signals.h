@@ -30,6 +30,8 @@ class SignalWaiter {
   sigset_t set_{};
   sigset_t old_{};
   struct sigaction old_pipe_ {};
+  struct sigaction old_int_ {};
+  bool forced_quit_armed_ = false;
 };
 
 }  // namespace ego4o::runtime

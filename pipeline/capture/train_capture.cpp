@@ -115,6 +115,7 @@ class SetupSampler {
   std::mt19937_64 rng_;
 };
 
+// One split as tensors: imu [N, T, 5, 12] (views of the dataset's buffers), normalised features and joints,
 // frames cut to a multiple of 4 (the token step) so that both models see the same frames.
 struct SplitTensors {
   at::Tensor imu, features, joints;
@@ -154,7 +155,6 @@ struct TrainHooks {
   std::function<StepResult(size_t pool, const at::Tensor& idx, const at::Tensor& active)> step;
   std::function<CaptureValMetrics()> validate;
 };
-
 
 // The shared checkpoint (weights, Adam, generator) plus the capture trainers' samplers; `kind` keeps an
 // encoder run from resuming a baseline's checkpoint and the reverse.

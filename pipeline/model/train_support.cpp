@@ -93,6 +93,7 @@ void TrainCheckpoint::save(torch::nn::Module& module, torch::optim::Adam& adam, 
   {
     std::ofstream f((tmp / "state.json").string());
     f << state.dump() << "\n";
+    f.close();  // the last flush can fail too (disk full): check after it, before the rename
     if (!f) throw std::runtime_error((tmp / "state.json").string() + ": cannot be written");
   }
   fs::remove_all(dir);
