@@ -158,6 +158,18 @@ TEST_CASE("encoder configs: presets load, unknown keys and bad values are reject
   CHECK(paper.loss == EncoderLoss::kCode);
   const auto cpu = load_encoder_config(root + "/configs/model/encoder-cpu.yaml");
   CHECK(cpu.d_model < 512);
+  // The measured wide variant differs from the cpu preset in its widths only (docs/RESULTS.md "Capacity").
+  auto wide = load_encoder_config(root + "/configs/model/encoder-cpu-wide.yaml");
+  CHECK(wide.d_model == 2 * cpu.d_model);
+  CHECK(wide.width2 == 2 * cpu.width2);
+  CHECK(wide.ffn1 == 2 * cpu.ffn1);
+  CHECK(wide.ffn2 == 2 * cpu.ffn2);
+  wide.name = cpu.name;
+  wide.d_model = cpu.d_model;
+  wide.width2 = cpu.width2;
+  wide.ffn1 = cpu.ffn1;
+  wide.ffn2 = cpu.ffn2;
+  CHECK(encoder_config_to_yaml(wide) == encoder_config_to_yaml(cpu));
   const auto base = load_baseline_config(root + "/configs/model/baseline-cpu.yaml");
   CHECK(base.hidden > 0);
   CHECK(base.train.batch == cpu.train.batch);  // the same budget as the encoder preset

@@ -1,0 +1,37 @@
+# The cpu encoder at twice the width (d 256, FFN 1024; 3,562,752 parameters against the cpu preset's 978,688), measured
+# in docs/RESULTS.md ("Capacity"). Same data, loss and 6400-step budget as encoder-cpu.yaml; it trains at about 1.4
+# steps/s with 1 thread on this 2-core machine (76 min alone), past the cpu presets' "well under an hour", so
+# `make model` keeps encoder-cpu.yaml.
+name: cpu-wide
+d_model: 256
+heads: 4
+layers1: 2
+ffn1: 1024
+width2: 256
+heads2: 4
+layers2: 2
+ffn2: 1024
+dropout: 0.1
+text_dim: 512
+image_dim: 512
+slot_embedding: false
+max_token_steps: 64
+gumbel_tau: 1.0
+loss: code
+lambda: 10.0                    # x feature MSE through the decoder; measured 1 / 10 and the paper's form (docs/RESULTS.md)
+recon_latents: gumbel           # the paper's hard Gumbel; 'expected' measured level at 800 steps, worse with argmax
+joint_loss_weight: 400.0        # x root-relative joint MSE (m^2), 40x the feature term's weight as in the baseline; measured (docs/RESULTS.md)
+train:
+  lr: 3.0e-4                    # higher than the paper's 1e-4: a short run
+  batch: 16
+  epochs: 0
+  steps: 6400                   # the budget; configs/model/baseline-cpu.yaml gets the same steps x batch
+  seed: 1234
+  setups: train
+  noisy_input: true
+  grad_clip: 0.0
+  checkpoint_every: 400
+  log_every: 25
+  val_every: 800
+  val_max_windows: 0
+  threads: 1                    # one thread: on this shared 2-core machine 2 threads ran 3-4x slower under load (OpenMP waits)
