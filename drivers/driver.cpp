@@ -41,6 +41,12 @@ std::unique_ptr<Clock> make_clock(double speed) {
   return std::make_unique<VirtualClock>(core::now_ns());
 }
 
+core::ConfigReader options_reader(const DriverOptions& opt) {
+  YAML::Node node = opt.options;
+  if (!node || node.IsNull()) node = YAML::Node(YAML::NodeType::Map);
+  return core::ConfigReader(node, opt.source_file.empty() ? "<string>" : opt.source_file, opt.key_path);
+}
+
 bool run_driver_thread(const std::string& source, SampleSink& sink, const std::function<void()>& body) noexcept {
   try {
     body();

@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "pipeline/core/config.h"
 #include "pipeline/core/imu_location.h"
 #include "pipeline/stream/sample.h"
 
@@ -193,5 +194,9 @@ struct DriverOptions {
   // aggregate initialisation {options, file, line, clock} stays valid.
   std::string key_path = "options";
 };
+
+// A reader over the options block (an empty map when there is none), so every error, also one a
+// factory raises later with fail(key, ...), names file:line:key of what it is about.
+core::ConfigReader options_reader(const DriverOptions& opt);
 
 }  // namespace ego4o::drivers

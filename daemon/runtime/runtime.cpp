@@ -95,12 +95,7 @@ Runtime::Runtime(RuntimeOptions opt)
                                     "] (" + imu_sources_[owner[i]]->name() + "); each location takes one sensor");
       }
       owner[i] = static_cast<int>(k);
-    }
-  }
-  for (const auto& src : imu_sources_) {
-    for (const auto& info : src->sensors()) {
-      const int i = core::index_of(info.location);
-      work_.sensors[i].driver = src->name();
+      work_.sensors[i].driver = imu_sources_[k]->name();
       work_.sensors[i].sensor_id = info.sensor_id;
     }
   }

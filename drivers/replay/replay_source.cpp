@@ -22,10 +22,7 @@ void ReplayConfig::validate() const {
 }
 
 ReplayConfig load_replay_config(const DriverOptions& opt) {
-  const std::string file = opt.source_file.empty() ? "<string>" : opt.source_file;
-  YAML::Node node = opt.options;
-  if (!node || node.IsNull()) node = YAML::Node(YAML::NodeType::Map);
-  core::ConfigReader r(node, file, opt.key_path);
+  core::ConfigReader r = options_reader(opt);
   ReplayConfig c;
   r.require("path", c.path);
   r.check(!c.path.empty(), "path", "must name a recording file");
@@ -192,11 +189,7 @@ std::unique_ptr<ImuSource> make_replay_source(const DriverOptions& opt) {
   try {
     return std::make_unique<ReplaySource>(std::move(cfg), opt.clock);
   } catch (const replay::RecordingError& e) {
-    const std::string file = opt.source_file.empty() ? "<string>" : opt.source_file;
-    int line = opt.line;
-    if (opt.options && opt.options.IsMap() && opt.options["path"]) line = opt.options["path"].Mark().line + 1;
-    throw core::ConfigError(file, line, opt.key_path.empty() ? "path" : opt.key_path + ".path",
-                            std::string("cannot be replayed: ") + e.what());
+    options_reader(opt).fail("path", std::string("cannot be replayed: ") + e.what());
   }
 }
 

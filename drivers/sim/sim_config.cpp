@@ -10,13 +10,6 @@ namespace ego4o::drivers::sim {
 
 namespace {
 
-core::ConfigReader reader_for(const DriverOptions& opt) {
-  const std::string file = opt.source_file.empty() ? "<string>" : opt.source_file;
-  YAML::Node node = opt.options;
-  if (!node || node.IsNull()) node = YAML::Node(YAML::NodeType::Map);
-  return core::ConfigReader(node, file, opt.key_path);
-}
-
 core::ImuLocation read_location(core::ConfigReader& r, const std::string& key) {
   std::string code;
   r.require(key, code);
@@ -79,7 +72,7 @@ void SimConfig::validate() const {
 }
 
 SimConfig load_sim_config(const DriverOptions& opt) {
-  core::ConfigReader r = reader_for(opt);
+  core::ConfigReader r = options_reader(opt);
   SimConfig c;
   if (r.has("locations")) {
     const YAML::Node n = r.raw("locations");
@@ -174,7 +167,7 @@ void SimCameraConfig::validate() const {
 }
 
 SimCameraConfig load_sim_camera_config(const DriverOptions& opt) {
-  core::ConfigReader r = reader_for(opt);
+  core::ConfigReader r = options_reader(opt);
   SimCameraConfig c;
   r.get("camera_id", c.camera_id);
   r.get("rate_hz", c.rate_hz);

@@ -99,11 +99,7 @@ std::unique_ptr<ImuSource> make_sim_source(const DriverOptions& opt) {
     throw;
   } catch (const std::exception& e) {
     // The motion is the part read from outside (a builtin name or a mocap file): name its key.
-    const std::string file = opt.source_file.empty() ? "<string>" : opt.source_file;
-    int line = opt.line;
-    if (opt.options && opt.options.IsMap() && opt.options["motion"]) line = opt.options["motion"].Mark().line + 1;
-    throw core::ConfigError(file, line, opt.key_path.empty() ? "motion" : opt.key_path + ".motion",
-                            std::string("cannot be simulated: ") + e.what());
+    options_reader(opt).fail("motion", std::string("cannot be simulated: ") + e.what());
   }
 }
 
