@@ -186,6 +186,9 @@ TEST_CASE("encoder configs: presets load, unknown keys and bad values are reject
   CHECK_THROWS_WITH(parse_encoder_config("train:\n  lr_schedule: step\n", "x.yaml"), Catch::Contains("train.lr_schedule"));
   CHECK_THROWS_WITH(parse_baseline_config("train:\n  lr: 1e-3\n  lr_min: 1e-2\n", "b.yaml"),
                     Catch::Contains("train.lr_min"));
+  CHECK_THROWS_WITH(parse_encoder_config("train:\n  weight_ema: 1\n", "x.yaml"), Catch::Contains("train.weight_ema"));
+  CHECK_THROWS_WITH(parse_baseline_config("train:\n  weight_ema_start: -5\n", "b.yaml"),
+                    Catch::Contains("train.weight_ema_start"));
 
   auto c = cpu;
   c.slot_embedding = true;
@@ -196,6 +199,8 @@ TEST_CASE("encoder configs: presets load, unknown keys and bad values are reject
   c.train.setups = "H,LW+RW";
   c.train.lr_schedule = "cosine";
   c.train.lr_min = 1e-5;
+  c.train.weight_ema = 0.999;
+  c.train.weight_ema_start = 3200;
   const auto back = parse_encoder_config(encoder_config_to_yaml(c));
   CHECK(encoder_config_to_yaml(back) == encoder_config_to_yaml(c));
   CHECK(back.loss == EncoderLoss::kPaper);
@@ -203,6 +208,8 @@ TEST_CASE("encoder configs: presets load, unknown keys and bad values are reject
   CHECK(back.joint_loss_weight == 40.0);
   CHECK(back.train.lr_schedule == "cosine");
   CHECK(back.train.lr_min == 1e-5);
+  CHECK(back.train.weight_ema == 0.999);
+  CHECK(back.train.weight_ema_start == 3200);
   auto b = base;
   b.joint_loss_weight = 0.25;
   CHECK(baseline_config_to_yaml(parse_baseline_config(baseline_config_to_yaml(b))) == baseline_config_to_yaml(b));

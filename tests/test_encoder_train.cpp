@@ -145,6 +145,49 @@ TEST_CASE("a stopped and resumed encoder run ends with the uninterrupted run's w
   CHECK_THROWS_WITH(train_encoder(other, vq, ds, opt), Catch::Contains("architecture"));
 }
 
+TEST_CASE("a weight-averaged run resumes exactly and ships the average", "[train]") {
+  const auto ds = test::synthetic_dataset(8, 4, 16);
+  const auto vq = test::tiny_vqvae(test::features_of(ds.train));
+  auto cfg = tiny_config();
+  cfg.train.weight_ema = 0.5;
+  cfg.train.weight_ema_start = 2;
+  CaptureTrainOptions opt;
+  opt.console = false;
+  opt.out_dir = test::temp_dir("encoder_train_ema_full").string();
+  const auto full = train_encoder(cfg, vq, ds, opt);
+  REQUIRE(full.finished);
+  CHECK(full.ema_updates == 5);  // steps 2..6
+  const auto m = load_capture_model(opt.out_dir);
+  const auto& training = m->info["training"];
+  CHECK(training["weight_ema"]["updates"] == 5);
+  CHECK(training["validation"].back().contains("weight_ema"));
+  CHECK(training["final"] == training["validation"].back()["weight_ema"]);
+
+  // Keeping the average leaves training alone: the same run without it ends with the weights (and the final
+  // validation) of the trained model, and the shipped average differs from them.
+  opt.out_dir = test::temp_dir("encoder_train_ema_off").string();
+  const auto plain = train_encoder(tiny_config(), vq, ds, opt);
+  CHECK(plain.loss == full.loss);
+  CHECK(plain.history.back()["mpjpe_mm"] == full.history.back()["mpjpe_mm"]);
+  const auto wp = weights(*plain.model->encoder), wm = weights(*m->encoder);
+  bool differs = false;
+  for (size_t i = 0; i < wp.size(); ++i) differs = differs || !torch::equal(wp[i], wm[i]);
+  CHECK(differs);
+
+  // Stopped after the average began and resumed: the same average.
+  opt.out_dir = test::temp_dir("encoder_train_ema_resumed").string();
+  opt.stop_at_step = 4;
+  REQUIRE_FALSE(train_encoder(cfg, vq, ds, opt).finished);
+  CHECK(fs::exists(fs::path(opt.out_dir) / "checkpoint" / "ema.pt"));
+  opt.stop_at_step = 0;
+  opt.resume = true;
+  const auto rest = train_encoder(cfg, vq, ds, opt);
+  REQUIRE(rest.finished);
+  CHECK(rest.ema_updates == 5);
+  const auto wf = weights(*full.model->encoder), wr = weights(*rest.model->encoder);
+  for (size_t i = 0; i < wf.size(); ++i) CHECK(torch::equal(wf[i], wr[i]));
+}
+
 TEST_CASE("the paper's loss (CE + lambda x joint error in mm) trains too", "[train]") {
   const auto ds = test::synthetic_dataset(8, 0, 16, /*noisy=*/false);
   const auto vq = test::tiny_vqvae(test::features_of(ds.train));

@@ -85,6 +85,47 @@ TEST_CASE("a checkpoint restores weights, Adam and the generator, and checks wha
   CHECK_THROWS_WITH(ckpt.load(*third, adam3, nlohmann::json::object()), Catch::Contains("unreadable checkpoint state"));
 }
 
+TEST_CASE("the weight average follows the hand-computed recurrence, swaps in and out, and checkpoints", "[train]") {
+  torch::nn::Linear net(1, 1);
+  auto set_weight = [&](float w) {
+    torch::NoGradGuard ng;
+    net->weight.fill_(w);
+    net->bias.fill_(-w);
+  };
+  WeightEma ema(*net, 0.5, 2);
+  set_weight(8);
+  ema.update(1);  // before the start step: nothing
+  CHECK_FALSE(ema.has_average());
+  ema.update(2);  // the start step takes a copy: 8
+  set_weight(4);
+  ema.update(3);  // 0.5 * 8 + 0.5 * 4 = 6
+  set_weight(2);
+  ema.update(4);  // 0.5 * 6 + 0.5 * 2 = 4
+  CHECK(ema.updates() == 3);
+  {
+    const WeightEma::Applied averaged(ema);
+    CHECK(net->weight.item<float>() == 4.0f);
+    CHECK(net->bias.item<float>() == -4.0f);
+  }
+  CHECK(net->weight.item<float>() == 2.0f);  // the trained weights are back
+
+  const fs::path file = test::temp_dir("train_support_ema") / "ema.pt";
+  ema.save(file.string());
+  torch::nn::Linear other(1, 1);
+  WeightEma restored(*other, 0.5, 2);
+  restored.load(file.string());
+  CHECK(restored.updates() == 3);
+  restored.copy_to_module();
+  CHECK(other->weight.item<float>() == 4.0f);
+  CHECK(other->bias.item<float>() == -4.0f);
+
+  torch::nn::Linear wider(2, 1);
+  WeightEma mismatched(*wider, 0.5, 0);
+  CHECK_THROWS_WITH(mismatched.load(file.string()), Catch::Contains("ema.pt") && Catch::Contains("does not match"));
+  CHECK_THROWS(WeightEma(*net, 1.0, 0));
+  CHECK_THROWS(WeightEma(*net, 0.9, -1));
+}
+
 TEST_CASE("progress helpers", "[train]") {
   CHECK(format_duration(0) == "0m00s");
   CHECK(format_duration(187) == "3m07s");

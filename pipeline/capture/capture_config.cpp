@@ -50,6 +50,8 @@ CaptureTrainSettings read_train(core::ConfigReader r, CaptureTrainSettings t) {
   r.get("noisy_input", t.noisy_input);
   r.get("grad_clip", t.grad_clip);
   r.check(t.grad_clip >= 0, "grad_clip", "must be >= 0");
+  probability(r, "weight_ema", t.weight_ema);
+  non_negative(r, "weight_ema_start", t.weight_ema_start);
   non_negative(r, "checkpoint_every", t.checkpoint_every);
   positive(r, "log_every", t.log_every);
   non_negative(r, "val_every", t.val_every);
@@ -71,6 +73,8 @@ void emit_train(YAML::Emitter& e, const CaptureTrainSettings& t) {
   e << YAML::Key << "setups" << YAML::Value << t.setups;
   e << YAML::Key << "noisy_input" << YAML::Value << t.noisy_input;
   e << YAML::Key << "grad_clip" << YAML::Value << t.grad_clip;
+  e << YAML::Key << "weight_ema" << YAML::Value << t.weight_ema;
+  e << YAML::Key << "weight_ema_start" << YAML::Value << t.weight_ema_start;
   e << YAML::Key << "checkpoint_every" << YAML::Value << t.checkpoint_every;
   e << YAML::Key << "log_every" << YAML::Value << t.log_every;
   e << YAML::Key << "val_every" << YAML::Value << t.val_every;
@@ -90,6 +94,8 @@ nlohmann::json train_json(const CaptureTrainSettings& t) {
           {"setups", t.setups},
           {"noisy_input", t.noisy_input},
           {"grad_clip", t.grad_clip},
+          {"weight_ema", t.weight_ema},
+          {"weight_ema_start", t.weight_ema_start},
           {"checkpoint_every", t.checkpoint_every},
           {"log_every", t.log_every},
           {"val_every", t.val_every},

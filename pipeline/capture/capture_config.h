@@ -23,6 +23,10 @@ struct CaptureTrainSettings {
   std::string setups = "train"; // what each training sample's active set is drawn from, uniformly (imu_setups.h)
   bool noisy_input = true;      // train on imu_noisy when the dataset has it (else clean imu)
   double grad_clip = 0.0;       // max global gradient norm; 0 = off (neither the code nor IMUPoser clips)
+  // Decay of an exponential moving average of the weights, kept from step weight_ema_start on; validation
+  // reports both, and the model written at the end holds the average. 0 = off (the paper and IMUPoser).
+  double weight_ema = 0.0;
+  int weight_ema_start = 0;
   int checkpoint_every = 1000;  // steps; 0 = only at a stop
   int log_every = 50;           // steps between progress lines
   int val_every = 0;            // steps between validations; 0 = once per epoch

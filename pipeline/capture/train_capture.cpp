@@ -9,6 +9,7 @@
 #include <cmath>
 #include <filesystem>
 #include <functional>
+#include <optional>
 #include <random>
 #include <set>
 #include <sstream>
@@ -164,18 +165,19 @@ struct Checkpoint {
   const fs::path& dir() const { return files.dir; }
 
   void save(torch::nn::Module& module, torch::optim::Adam& opt, int step, const PoolSampler& sampler,
-            const SetupSampler& setups, const TrainHooks& hooks) const {
+            const SetupSampler& setups, const TrainHooks& hooks, const model::WeightEma* ema) const {
     files.save(module, opt,
                {{"kind", hooks.kind},
                 {"step", step},
                 {"sampler", sampler.state()},
                 {"setup_rng", setups.state()},
-                {"architecture", hooks.architecture}});
+                {"architecture", hooks.architecture}},
+               ema);
   }
 
   int load(torch::nn::Module& module, torch::optim::Adam& opt, PoolSampler& sampler, SetupSampler& setups,
-           const TrainHooks& hooks) const {
-    const json st = files.load(module, opt, {{"kind", hooks.kind}, {"architecture", hooks.architecture}});
+           const TrainHooks& hooks, model::WeightEma* ema) const {
+    const json st = files.load(module, opt, {{"kind", hooks.kind}, {"architecture", hooks.architecture}}, ema);
     sampler.restore(st.at("sampler"));
     setups.restore(st.at("setup_rng").get<std::string>());
     return st.at("step").get<int>();
@@ -211,7 +213,8 @@ json val_json(const CaptureValMetrics& v, bool encoder) {
 }
 
 // The shared loop over the training pools (training_pools). Returns with res.step / finished / loss / val /
-// history filled; the caller writes the model.
+// history filled; the caller writes the model. With a weight average the module ends holding it, and res.val
+// is its validation.
 void run_loop(const CaptureTrainSettings& tc, TrainHooks& hooks, const std::vector<SplitTensors>& pools,
               const CaptureTrainOptions& opt, spdlog::logger& log, bool resuming, CaptureTrainResult& res,
               int64_t& epoch_steps_out) {
@@ -239,14 +242,21 @@ void run_loop(const CaptureTrainSettings& tc, TrainHooks& hooks, const std::vect
 
   std::vector<at::Tensor> params = hooks.module->parameters();
   torch::optim::Adam adam(params, torch::optim::AdamOptions(tc.lr));
+  std::optional<model::WeightEma> ema;
+  if (tc.weight_ema > 0) ema.emplace(*hooks.module, tc.weight_ema, tc.weight_ema_start);
+  model::WeightEma* ema_ptr = ema ? &*ema : nullptr;
   Checkpoint ckpt{{fs::path(opt.out_dir) / "checkpoint"}};
   int step = 0;
   if (resuming) {
-    step = ckpt.load(*hooks.module, adam, sampler, setups, hooks);
+    step = ckpt.load(*hooks.module, adam, sampler, setups, hooks, ema_ptr);
     log.info("resumed from {} at step {}", ckpt.dir().string(), step);
+    if (ema && step > tc.weight_ema_start && !ema->has_average()) {
+      log.warn("the checkpoint keeps no weight average; averaging starts at step {}", step + 1);
+    }
   }
   log.info("{} steps ({} per epoch of {} windows, batch {}), lr {} ({}), {} setups drawn uniformly, threads {}", total,
            epoch_steps, n_train, batch, tc.lr, tc.lr_schedule, setups.size(), tc.threads);
+  if (ema) log.info("weight average: decay {} from step {}", tc.weight_ema, tc.weight_ema_start);
 
   const auto t_start = Clock::now();
   double val_seconds = 0;
@@ -257,26 +267,40 @@ void run_loop(const CaptureTrainSettings& tc, TrainHooks& hooks, const std::vect
   double acc_loss = 0;
   int acc_n = 0;
 
+  // The trained weights, then (once it exists) the weight average; each logged, both in the history.
+  CaptureValMetrics val_ema;
   auto validate = [&]() {
     const auto t0 = Clock::now();
+    auto log_val = [&](const char* label, const CaptureValMetrics& v, double dt) {
+      if (hooks.kind == "encoder") {
+        log.info("val{} step {} epoch {:.1f}: ce {:.4f} acc {:.2f}% feature mse {:.4f} mpjpe {:.2f} mm argmax, {:.2f} mm "
+                 "expected ({} windows, {:.1f} s)",
+                 label, step, static_cast<double>(step) / epoch_steps, v.ce, 100.0 * v.code_accuracy, v.feature_mse,
+                 v.mpjpe_mm, v.mpjpe_expected_mm, v.windows, dt);
+      } else {
+        log.info("val{} step {} epoch {:.1f}: feature mse {:.4f} mpjpe {:.2f} mm ({} windows, {:.1f} s)", label, step,
+                 static_cast<double>(step) / epoch_steps, v.feature_mse, v.mpjpe_mm, v.windows, dt);
+      }
+    };
     res.val = hooks.validate();
-    const double dt = std::chrono::duration<double>(Clock::now() - t0).count();
-    val_seconds += dt;
-    val_since_last += dt;
+    const auto t1 = Clock::now();
+    if (ema && ema->has_average()) {
+      const model::WeightEma::Applied averaged(*ema);
+      val_ema = hooks.validate();
+    }
+    const auto t2 = Clock::now();
+    val_seconds += std::chrono::duration<double>(t2 - t0).count();
+    val_since_last += std::chrono::duration<double>(t2 - t0).count();
     if (res.val.windows == 0) return;
     json h = val_json(res.val, hooks.kind == "encoder");
     h["step"] = step;
     h["epoch"] = static_cast<double>(step) / epoch_steps;
-    res.history.push_back(h);
-    if (hooks.kind == "encoder") {
-      log.info("val step {} epoch {:.1f}: ce {:.4f} acc {:.2f}% feature mse {:.4f} mpjpe {:.2f} mm argmax, {:.2f} mm "
-               "expected ({} windows, {:.1f} s)",
-               step, static_cast<double>(step) / epoch_steps, res.val.ce, 100.0 * res.val.code_accuracy,
-               res.val.feature_mse, res.val.mpjpe_mm, res.val.mpjpe_expected_mm, res.val.windows, dt);
-    } else {
-      log.info("val step {} epoch {:.1f}: feature mse {:.4f} mpjpe {:.2f} mm ({} windows, {:.1f} s)", step,
-               static_cast<double>(step) / epoch_steps, res.val.feature_mse, res.val.mpjpe_mm, res.val.windows, dt);
+    log_val("", res.val, std::chrono::duration<double>(t1 - t0).count());
+    if (ema && ema->has_average()) {
+      h["weight_ema"] = val_json(val_ema, hooks.kind == "encoder");
+      log_val(" (weight average)", val_ema, std::chrono::duration<double>(t2 - t1).count());
     }
+    res.history.push_back(h);
   };
 
   while (step < total) {
@@ -295,6 +319,7 @@ void run_loop(const CaptureTrainSettings& tc, TrainHooks& hooks, const std::vect
     if (tc.grad_clip > 0) torch::nn::utils::clip_grad_norm_(params, tc.grad_clip);
     adam.step();
     ++step;
+    if (ema) ema->update(step);
 
     const double l = r.loss.item<double>();
     if (!std::isfinite(l)) throw std::runtime_error("training diverged: loss " + std::to_string(l) + " at step " +
@@ -323,7 +348,7 @@ void run_loop(const CaptureTrainSettings& tc, TrainHooks& hooks, const std::vect
     }
     if (step % val_every == 0 && step < total) validate();
     if (tc.checkpoint_every > 0 && step % tc.checkpoint_every == 0 && step < total) {
-      ckpt.save(*hooks.module, adam, step, sampler, setups, hooks);
+      ckpt.save(*hooks.module, adam, step, sampler, setups, hooks, ema_ptr);
     }
   }
   res.step = step;
@@ -337,11 +362,17 @@ void run_loop(const CaptureTrainSettings& tc, TrainHooks& hooks, const std::vect
     log.info("steps of this run per training pool: {}", per_pool);
   }
   if (!res.finished) {
-    ckpt.save(*hooks.module, adam, step, sampler, setups, hooks);
+    ckpt.save(*hooks.module, adam, step, sampler, setups, hooks, ema_ptr);
     log.info("stopped at step {} (checkpoint {}); resume to continue", step, ckpt.dir().string());
     return;
   }
   validate();
+  if (ema && ema->has_average()) {
+    ema->copy_to_module();
+    res.val = val_ema;
+    res.ema_updates = ema->updates();
+    log.info("the model keeps the weight average of the last {} steps (decay {})", ema->updates(), tc.weight_ema);
+  }
 }
 
 void check_dataset(const dataset::Dataset& data, const CaptureTrainOptions& opt, const char* who) {
@@ -395,6 +426,9 @@ json provenance(const dataset::Dataset& data, const CaptureTrainOptions& opt, co
             {"threads", tc.threads},
             {"seed", tc.seed},
             {"validation", res.history}};
+  if (tc.weight_ema > 0) {
+    t["weight_ema"] = {{"decay", tc.weight_ema}, {"start_step", tc.weight_ema_start}, {"updates", res.ema_updates}};
+  }
   if (!opt.extra_train.empty()) {
     json extra = json::array();
     for (const auto* d : opt.extra_train) {

@@ -52,7 +52,9 @@ struct CaptureTrainResult {
   double steps_per_s = 0;               // this call's steps / seconds (validation excluded)
   std::vector<double> loss;             // total loss of every step of this call
   std::vector<int64_t> pool_steps;      // steps of this call drawn from each training pool (main, then extra)
-  CaptureValMetrics val;                // the last validation (windows 0 without a val split)
+  CaptureValMetrics val;                // the last validation (windows 0 without a val split); of the weight
+                                        // average when the run keeps one
+  int64_t ema_updates = 0;              // steps in the weight average the model holds (0: none)
   nlohmann::json history = nlohmann::json::array();  // every validation of this call
 };
 

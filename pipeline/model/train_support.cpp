@@ -77,9 +77,73 @@ void set_generator_state(const at::Tensor& s) {
 
 }  // namespace
 
+WeightEma::WeightEma(torch::nn::Module& module, double decay, int64_t start_step)
+    : params_(module.parameters()), decay_(decay), start_step_(start_step) {
+  if (!(decay > 0 && decay < 1)) throw std::invalid_argument("WeightEma: decay must be in (0, 1)");
+  if (start_step < 0) throw std::invalid_argument("WeightEma: start step must be >= 0");
+}
+
+void WeightEma::update(int64_t step) {
+  if (step < start_step_) return;
+  torch::NoGradGuard ng;
+  if (updates_ == 0) {
+    avg_.clear();
+    for (const auto& p : params_) avg_.push_back(p.detach().clone());
+  } else {
+    for (size_t i = 0; i < params_.size(); ++i) avg_[i].mul_(decay_).add_(params_[i].detach(), 1.0 - decay_);
+  }
+  ++updates_;
+}
+
+WeightEma::Applied::Applied(WeightEma& ema) : ema_(ema) {
+  if (!ema_.has_average()) return;
+  torch::NoGradGuard ng;
+  for (size_t i = 0; i < ema_.params_.size(); ++i) {
+    live_.push_back(ema_.params_[i].detach().clone());
+    ema_.params_[i].detach().copy_(ema_.avg_[i]);
+  }
+}
+
+WeightEma::Applied::~Applied() {
+  torch::NoGradGuard ng;
+  for (size_t i = 0; i < live_.size(); ++i) ema_.params_[i].detach().copy_(live_[i]);
+}
+
+void WeightEma::copy_to_module() {
+  if (!has_average()) return;
+  torch::NoGradGuard ng;
+  for (size_t i = 0; i < params_.size(); ++i) params_[i].detach().copy_(avg_[i]);
+}
+
+void WeightEma::save(const std::string& path) const {
+  torch::serialize::OutputArchive a;
+  a.write("updates", torch::tensor(updates_, torch::kLong));
+  for (size_t i = 0; i < avg_.size(); ++i) a.write("p" + std::to_string(i), avg_[i]);
+  a.save_to(path);
+}
+
+void WeightEma::load(const std::string& path) {
+  torch::serialize::InputArchive a;
+  a.load_from(path);
+  at::Tensor n;
+  a.read("updates", n);
+  const int64_t updates = n.item<int64_t>();
+  std::vector<at::Tensor> avg;
+  for (size_t i = 0; updates > 0 && i < params_.size(); ++i) {
+    at::Tensor t;
+    if (!a.try_read("p" + std::to_string(i), t) || !t.sizes().equals(params_[i].sizes())) {
+      throw std::runtime_error(path + ": the weight average does not match the model's parameters");
+    }
+    avg.push_back(t);
+  }
+  avg_ = std::move(avg);
+  updates_ = updates;
+}
+
 bool TrainCheckpoint::exists() const { return fs::exists(dir / "state.json"); }
 
-void TrainCheckpoint::save(torch::nn::Module& module, torch::optim::Adam& adam, const json& state) const {
+void TrainCheckpoint::save(torch::nn::Module& module, torch::optim::Adam& adam, const json& state,
+                           const WeightEma* ema) const {
   const fs::path tmp = dir.string() + ".tmp";
   fs::remove_all(tmp);
   fs::create_directories(tmp);
@@ -90,6 +154,7 @@ void TrainCheckpoint::save(torch::nn::Module& module, torch::optim::Adam& adam, 
   torch::serialize::OutputArchive ra;
   ra.write("torch_rng", generator_state());
   ra.save_to((tmp / "rng.pt").string());
+  if (ema) ema->save((tmp / "ema.pt").string());
   {
     std::ofstream f((tmp / "state.json").string());
     f << state.dump() << "\n";
@@ -100,7 +165,8 @@ void TrainCheckpoint::save(torch::nn::Module& module, torch::optim::Adam& adam, 
   fs::rename(tmp, dir);
 }
 
-json TrainCheckpoint::load(torch::nn::Module& module, torch::optim::Adam& adam, const json& must_match) const {
+json TrainCheckpoint::load(torch::nn::Module& module, torch::optim::Adam& adam, const json& must_match,
+                           WeightEma* ema) const {
   const auto state_file = (dir / "state.json").string();
   json st;
   try {
@@ -124,6 +190,8 @@ json TrainCheckpoint::load(torch::nn::Module& module, torch::optim::Adam& adam, 
   at::Tensor rng;
   ra.read("torch_rng", rng);
   set_generator_state(rng);
+  // A checkpoint of a run without the average resumes with one that starts now.
+  if (ema && fs::exists(dir / "ema.pt")) ema->load((dir / "ema.pt").string());
   return st;
 }
 
