@@ -241,3 +241,52 @@ TEST_CASE("deterministic runs and their replays agree, and start_recording mid-r
   CHECK(r.report().clean_end);
   CHECK(imu > 5 * 60 / 2);  // ~0.8 s of 5 sensors at 60 Hz
 }
+
+TEST_CASE("a damaged set_active_sensors record in a recording is skipped and counted, the valid ones applied",
+          "[daemon][integration][replay]") {
+  zmq::context_t ctx(1);
+  const auto dir = test::daemon_temp_dir("daemon_replay_bad_mask");
+  const std::string rec = (dir / "clean.e4rec").string();
+  const Run a = run_daemon(ctx, live_yaml(rec, "      speed: 0\n      duration_s: 3\n", true), false, std::nullopt);
+  REQUIRE(a.result.exit_code == 0);
+
+  // The same recording with four mask records after its 200th sample: three damaged, one valid (LW + RW + LP).
+  const std::string bad = (dir / "bad-mask.e4rec").string();
+  {
+    replay::RecordingReader r(rec);
+    replay::RecordingWriter w(bad, {}, r.start_host_t_ns());
+    size_t samples = 0;
+    while (auto x = r.next()) {
+      if (auto* s = std::get_if<stream::ImuSample>(&*x)) {
+        w.write(*s);
+        if (++samples == 200) {
+          for (const char* text : {"99", "12abc", "", "14"}) w.write_event(s->host_t_ns, "set_active_sensors", text);
+        }
+      } else if (auto* t = std::get_if<replay::TextRecord>(&*x)) {
+        w.write_text(t->type, t->host_t_ns, t->kind, t->text);
+      }
+    }
+    REQUIRE(samples > 200);
+  }
+
+  // At speed 1 the run lasts the recording's 3 s, long enough for status messages after the records.
+  const std::string yaml = test::daemon_yaml("  wait_for_subscribers: 1\n  wait_timeout_s: 5\n  status_period_s: 0.2\n",
+                                             kStream + "  deterministic: true\nimu:\n  - driver: replay\n    options:\n"
+                                                       "      path: " + bad + "\n      speed: 1\n");
+  DaemonThread d(DaemonThread::options(yaml, false));
+  Subscriber sub(ctx, d.pub());
+  REQUIRE(d.wait_done(30.0));
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  sub.stop();
+  CHECK(d.result().exit_code == 0);
+  CHECK_THAT(d.result().reason, Catch::Contains("finished"));
+  const auto statuses = sub.decoded<v1::Status>("status");
+  REQUIRE_FALSE(statuses.empty());
+  CHECK(test::error_count(statuses.back(), "driver_parse_error") == 3);
+  const auto poses = sub.decoded<v1::Pose>("pose");
+  REQUIRE_FALSE(poses.empty());
+  bool applied = false;
+  for (const auto& p : poses) applied = applied || p.active_sensors() == 0b01110;
+  CHECK(applied);
+  CHECK(poses.back().active_sensors() == 0b01110);  // nothing else changed the mask afterwards
+}

@@ -9,6 +9,8 @@
 #include <iostream>
 #include <random>
 
+#include "drivers/replay/recording.h"
+#include "pipeline/stream/estimator.h"
 #include "tests/test_daemon_support.h"
 
 using namespace ego4o;
@@ -48,6 +50,25 @@ std::string bad_greeting() {
   g += std::string(1, '\0');   // as-server
   g += std::string(31, '\0');  // filler
   return g + noise(256, 7);
+}
+
+// The kinematic estimator, failing at its fifth token step: the inference thread's exception path.
+class FailingEstimator final : public stream::PoseEstimator {
+ public:
+  std::string name() const override { return "failing"; }
+  std::vector<stream::PoseFrame> push_step(const stream::TokenStep& step) override {
+    if (++steps_ == 5) throw std::runtime_error("injected estimator failure");
+    return inner_.push_step(step);
+  }
+  void reset() override { inner_.reset(); }
+
+ private:
+  stream::KinematicEstimator inner_;
+  int steps_ = 0;
+};
+
+std::unique_ptr<stream::PoseEstimator> make_failing(const stream::EstimatorSpec&) {
+  return std::make_unique<FailingEstimator>();
 }
 
 v1::Reply parse_reply(const zmq::message_t& m) {
@@ -238,4 +259,23 @@ TEST_CASE("two drivers claiming one location are refused at startup, naming both
   auto opt = DaemonThread::options(yaml);
   CHECK_THROWS_WITH(runtime::Runtime(std::move(opt)),
                     Catch::Contains("imu[1]") && Catch::Contains("location H is already read by imu[0] (sim)"));
+}
+
+TEST_CASE("a failing runtime thread stops the daemon in order: exit code 1, the recording closed with its footer",
+          "[daemon][integration]") {
+  const auto dir = test::daemon_temp_dir("daemon_thread_failure");
+  const std::string rec = (dir / "failing.e4rec").string();
+  auto opt = DaemonThread::options(test::daemon_yaml("", "record:\n  path: " + rec +
+                                                             "\nimu:\n  - driver: sim\n    options:\n      speed: 1\n"));
+  opt.estimators.add("kinematic", make_failing, "the kinematic estimator, failing at its fifth step");
+  DaemonThread d(std::move(opt), 60.0);
+  REQUIRE(d.wait_done(30.0));  // long before the 60 s: the failure stops it
+  CHECK(d.result().exit_code == 1);
+  CHECK_THAT(d.result().reason, Catch::Contains("failure") || Catch::Contains("failed"));
+
+  replay::RecordingReader r(rec);
+  size_t samples = 0;
+  while (auto x = r.next()) samples += std::holds_alternative<stream::ImuSample>(*x);
+  CHECK(r.report().clean_end);
+  CHECK(samples >= 5 * 4 * 5);  // at least the five steps' samples of five sensors were kept
 }
