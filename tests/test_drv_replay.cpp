@@ -1,9 +1,12 @@
 // The replay driver: exact re-emission in order, pacing at any speed on a virtual clock, truncated files, loops.
 #include <catch2/catch.hpp>
 
+#include <atomic>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <functional>
+#include <thread>
 
 #include "drivers/replay/recording.h"
 #include "drivers/replay/replay_source.h"
@@ -222,6 +225,63 @@ TEST_CASE("a truncated recording replays its whole chunks and reports what was d
   CHECK(ev[ev.size() - 2].kind == "truncated");
   CHECK(ev[ev.size() - 2].text.find("discarded") != std::string::npos);
   CHECK(ev.back().type == DriverEventType::kEndOfStream);
+}
+
+namespace {
+
+// Calls `on_imu` with every sample as it arrives (the driver thread's view of the moment).
+class ProbeSink final : public SampleSink {
+ public:
+  explicit ProbeSink(std::function<void(const ImuSample&)> on_imu) : on_imu_(std::move(on_imu)) {}
+  void push_imu(const ImuSample& s) override { on_imu_(s); }
+  void push_frame(const stream::CameraFrame&) override {}
+  void push_event(const DriverEvent& e) override {
+    if (e.type == DriverEventType::kEndOfStream) ended_ = true;
+  }
+  bool ended() const { return ended_; }
+
+ private:
+  std::function<void(const ImuSample&)> on_imu_;
+  std::atomic<bool> ended_{false};
+};
+
+}  // namespace
+
+TEST_CASE("a corrupt chunk mid-file is counted when the replay reaches it, not at the end of the pass") {
+  const auto dir = test::temp_dir("drv_replay_corrupt_mid");
+  const auto p = dir / "a.e4rec";
+  const auto ends = write_recording(p, 1000, 100);
+  REQUIRE(ends.size() > 6);
+  {  // One flipped byte inside the third chunk's payload: its checksum fails.
+    std::fstream f(p, std::ios::in | std::ios::out | std::ios::binary);
+    const auto at = static_cast<std::streamoff>((ends[1] + ends[2]) / 2);
+    f.seekg(at);
+    char c = 0;
+    f.read(&c, 1);
+    c = static_cast<char>(c ^ 0x5a);
+    f.seekp(at);
+    f.write(&c, 1);
+  }
+  auto cfg = config(p, 0);
+  cfg.skip_corrupt_chunks = true;
+  ReplaySource src(cfg);
+  std::atomic<uint64_t> errors_at_last_sample{0}, errors_at_first_sample{0};
+  std::atomic<int> samples{0};
+  ProbeSink sink([&](const ImuSample&) {
+    const uint64_t e = src.stats().parse_errors;
+    if (samples++ == 0) errors_at_first_sample = e;
+    errors_at_last_sample = e;
+  });
+  src.start(sink);
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+  while (!sink.ended() && std::chrono::steady_clock::now() < until) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  src.stop();
+  REQUIRE(sink.ended());
+  CHECK(samples.load() < 1000);  // the damaged chunk's samples are left out...
+  CHECK(samples.load() > 800);   // ...and the chunks after it replayed
+  CHECK(errors_at_first_sample.load() == 0);
+  CHECK(errors_at_last_sample.load() == 1);  // seen while samples still flowed
+  CHECK(src.stats().parse_errors == 1);      // and not counted twice at the end
 }
 
 TEST_CASE("looping replays shift time and sequence so both keep increasing") {

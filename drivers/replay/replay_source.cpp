@@ -104,7 +104,6 @@ void ReplaySource::run(std::stop_token stop, SampleSink& sink) {
       report_ = rep;
     }
     passes_.fetch_add(1, std::memory_order_acq_rel);
-    stats_.parse_errors.fetch_add(rep.bad_records + rep.chunks_discarded, std::memory_order_relaxed);
     if (!rep.clean_end) {
       // A crash-truncated file is normal (docs/RECORDING.md): say what was left out, then go on.
       const std::string what = "replay: " + cfg_.path + ": " + std::to_string(rep.chunks) + " chunk(s), " +
@@ -131,7 +130,16 @@ bool ReplaySource::play_pass(std::stop_token stop, SampleSink& sink, Pacer& pace
     t_min = std::min(t_min, t_ns);
     t_max = std::max(t_max, t_ns);
   };
+  // Damage is counted as the reader meets it, so the status shows it during a long (or looping) pass.
+  uint64_t counted = 0;
+  auto count_errors = [&] {
+    const auto& rep = reader.report();
+    const uint64_t seen = rep.bad_records + rep.chunks_discarded;
+    if (seen > counted) stats_.parse_errors.fetch_add(seen - counted, std::memory_order_relaxed);
+    counted = std::max(counted, seen);
+  };
   while (auto rec = reader.next()) {
+    count_errors();
     if (auto* s = std::get_if<stream::ImuSample>(&*rec)) {
       note(s->host_t_ns);
       seq_max = std::max(seq_max, s->seq);
@@ -175,6 +183,7 @@ bool ReplaySource::play_pass(std::stop_token stop, SampleSink& sink, Pacer& pace
     }
     if (stop.stop_requested()) return false;
   }
+  count_errors();  // a torn tail is found by the last read
   if (t_max >= t_min) {
     const int64_t span = t_max - t_min;
     const int64_t gap = imu_count > 1 ? span / static_cast<int64_t>(imu_count - 1) : core::kNsPerSecond / 100;
