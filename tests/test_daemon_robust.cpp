@@ -265,13 +265,13 @@ TEST_CASE("a failing runtime thread stops the daemon in order: exit code 1, the 
           "[daemon][integration]") {
   const auto dir = test::daemon_temp_dir("daemon_thread_failure");
   const std::string rec = (dir / "failing.e4rec").string();
-  auto opt = DaemonThread::options(test::daemon_yaml("", "record:\n  path: " + rec +
-                                                             "\nimu:\n  - driver: sim\n    options:\n      speed: 1\n"));
+  const std::string sim = "\nimu:\n  - driver: sim\n    options:\n      speed: 1\n";
+  auto opt = DaemonThread::options(test::daemon_yaml("", "record:\n  path: " + rec + sim));
   opt.estimators.add("kinematic", make_failing, "the kinematic estimator, failing at its fifth step");
   DaemonThread d(std::move(opt), 60.0);
   REQUIRE(d.wait_done(30.0));  // long before the 60 s: the failure stops it
   CHECK(d.result().exit_code == 1);
-  CHECK_THAT(d.result().reason, Catch::Contains("failure") || Catch::Contains("failed"));
+  CHECK_THAT(d.result().reason, Catch::Contains("inference failure"));
 
   replay::RecordingReader r(rec);
   size_t samples = 0;

@@ -252,7 +252,7 @@ TEST_CASE("a corrupt chunk mid-file is counted when the replay reaches it, not a
   const auto p = dir / "a.e4rec";
   const auto ends = write_recording(p, 1000, 100);
   REQUIRE(ends.size() > 6);
-  {  // One flipped byte inside the third chunk's payload: its checksum fails.
+  {  // One flipped byte inside the second chunk of records (ends[0] is the file header): its checksum fails.
     std::fstream f(p, std::ios::in | std::ios::out | std::ios::binary);
     const auto at = static_cast<std::streamoff>((ends[1] + ends[2]) / 2);
     f.seekg(at);
@@ -274,7 +274,9 @@ TEST_CASE("a corrupt chunk mid-file is counted when the replay reaches it, not a
   });
   src.start(sink);
   const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(20);
-  while (!sink.ended() && std::chrono::steady_clock::now() < until) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  while (!sink.ended() && std::chrono::steady_clock::now() < until) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
   src.stop();
   REQUIRE(sink.ended());
   CHECK(samples.load() < 1000);  // the damaged chunk's samples are left out...

@@ -119,8 +119,29 @@ TEST_CASE("the weight average follows the hand-computed recurrence, swaps in and
   CHECK(other->weight.item<float>() == 4.0f);
   CHECK(other->bias.item<float>() == -4.0f);
 
+  WeightEma other_decay(*other, 0.9, 2), other_start(*other, 0.5, 3);
+  CHECK_THROWS_WITH(other_decay.load(file.string()), Catch::Contains("ema.pt") && Catch::Contains("weight_ema"));
+  CHECK_THROWS_WITH(other_start.load(file.string()), Catch::Contains("weight_ema_start"));
+
+  // Through the checkpoint: ema.pt goes with the weights; a checkpoint without one leaves the average empty.
+  torch::optim::Adam adam(net->parameters(), torch::optim::AdamOptions(1e-2));
+  const fs::path dir = test::temp_dir("train_support_ema_ckpt") / "checkpoint";
+  const TrainCheckpoint ckpt{dir};
+  ckpt.save(*net, adam, {{"step", 4}}, &ema);
+  CHECK(fs::exists(dir / "ema.pt"));
+  torch::optim::Adam adam_other(other->parameters(), torch::optim::AdamOptions(1e-2));
+  WeightEma resumed(*other, 0.5, 2);
+  ckpt.load(*other, adam_other, nlohmann::json::object(), &resumed);
+  CHECK(resumed.updates() == 3);
+  CHECK(other->weight.item<float>() == 2.0f);  // the trained weights, not the average
+  ckpt.save(*net, adam, {{"step", 4}});
+  CHECK_FALSE(fs::exists(dir / "ema.pt"));
+  WeightEma fresh(*other, 0.5, 2);
+  ckpt.load(*other, adam_other, nlohmann::json::object(), &fresh);
+  CHECK_FALSE(fresh.has_average());
+
   torch::nn::Linear wider(2, 1);
-  WeightEma mismatched(*wider, 0.5, 0);
+  WeightEma mismatched(*wider, 0.5, 2);
   CHECK_THROWS_WITH(mismatched.load(file.string()), Catch::Contains("ema.pt") && Catch::Contains("does not match"));
   CHECK_THROWS(WeightEma(*net, 1.0, 0));
   CHECK_THROWS(WeightEma(*net, 0.9, -1));

@@ -26,6 +26,8 @@ train:
   setups: train                 # uniform over the 24 setups + all five, per sample
   noisy_input: true             # imu_noisy when the dataset has it
   grad_clip: 0.0                # 0 = off
+  weight_ema: 0.0               # decay of a moving average of the weights, kept from weight_ema_start and shipped; 0 = off
+  weight_ema_start: 0
   checkpoint_every: 1000
   log_every: 50
   val_every: 0                  # 0 = once per epoch

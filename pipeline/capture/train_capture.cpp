@@ -250,13 +250,20 @@ void run_loop(const CaptureTrainSettings& tc, TrainHooks& hooks, const std::vect
   if (resuming) {
     step = ckpt.load(*hooks.module, adam, sampler, setups, hooks, ema_ptr);
     log.info("resumed from {} at step {}", ckpt.dir().string(), step);
-    if (ema && step > tc.weight_ema_start && !ema->has_average()) {
+    if (ema && step >= tc.weight_ema_start && !ema->has_average()) {
       log.warn("the checkpoint keeps no weight average; averaging starts at step {}", step + 1);
+    }
+    if (!ema && fs::exists(ckpt.dir() / "ema.pt")) {
+      log.warn("the checkpoint keeps a weight average but train.weight_ema is 0: the model will hold the trained "
+               "weights");
     }
   }
   log.info("{} steps ({} per epoch of {} windows, batch {}), lr {} ({}), {} setups drawn uniformly, threads {}", total,
            epoch_steps, n_train, batch, tc.lr, tc.lr_schedule, setups.size(), tc.threads);
   if (ema) log.info("weight average: decay {} from step {}", tc.weight_ema, tc.weight_ema_start);
+  if (ema && tc.weight_ema_start > total) {
+    log.warn("train.weight_ema_start {} is past the run's {} steps: nothing is averaged", tc.weight_ema_start, total);
+  }
 
   const auto t_start = Clock::now();
   double val_seconds = 0;
@@ -273,8 +280,8 @@ void run_loop(const CaptureTrainSettings& tc, TrainHooks& hooks, const std::vect
     const auto t0 = Clock::now();
     auto log_val = [&](const char* label, const CaptureValMetrics& v, double dt) {
       if (hooks.kind == "encoder") {
-        log.info("val{} step {} epoch {:.1f}: ce {:.4f} acc {:.2f}% feature mse {:.4f} mpjpe {:.2f} mm argmax, {:.2f} mm "
-                 "expected ({} windows, {:.1f} s)",
+        log.info("val{} step {} epoch {:.1f}: ce {:.4f} acc {:.2f}% feature mse {:.4f} mpjpe {:.2f} mm argmax, "
+                 "{:.2f} mm expected ({} windows, {:.1f} s)",
                  label, step, static_cast<double>(step) / epoch_steps, v.ce, 100.0 * v.code_accuracy, v.feature_mse,
                  v.mpjpe_mm, v.mpjpe_expected_mm, v.windows, dt);
       } else {

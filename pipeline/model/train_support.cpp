@@ -118,6 +118,8 @@ void WeightEma::copy_to_module() {
 void WeightEma::save(const std::string& path) const {
   torch::serialize::OutputArchive a;
   a.write("updates", torch::tensor(updates_, torch::kLong));
+  a.write("decay", torch::tensor(decay_, torch::kDouble));
+  a.write("start_step", torch::tensor(start_step_, torch::kLong));
   for (size_t i = 0; i < avg_.size(); ++i) a.write("p" + std::to_string(i), avg_[i]);
   a.save_to(path);
 }
@@ -128,13 +130,25 @@ void WeightEma::load(const std::string& path) {
   at::Tensor n;
   a.read("updates", n);
   const int64_t updates = n.item<int64_t>();
+  // Another decay or start would mix two averages under the new settings' name.
+  at::Tensor decay, start;
+  if (!a.try_read("decay", decay) || !a.try_read("start_step", start) || decay.item<double>() != decay_ ||
+      start.item<int64_t>() != start_step_) {
+    throw std::runtime_error(path + ": the weight average was kept with another train.weight_ema or "
+                             "train.weight_ema_start; resume with the run's own settings or start a fresh run");
+  }
   std::vector<at::Tensor> avg;
   for (size_t i = 0; updates > 0 && i < params_.size(); ++i) {
     at::Tensor t;
-    if (!a.try_read("p" + std::to_string(i), t) || !t.sizes().equals(params_[i].sizes())) {
+    if (!a.try_read("p" + std::to_string(i), t) || !t.sizes().equals(params_[i].sizes()) ||
+        t.scalar_type() != params_[i].scalar_type()) {
       throw std::runtime_error(path + ": the weight average does not match the model's parameters");
     }
     avg.push_back(t);
+  }
+  at::Tensor extra;
+  if (updates > 0 && a.try_read("p" + std::to_string(params_.size()), extra)) {
+    throw std::runtime_error(path + ": the weight average does not match the model's parameters");
   }
   avg_ = std::move(avg);
   updates_ = updates;
@@ -190,7 +204,7 @@ json TrainCheckpoint::load(torch::nn::Module& module, torch::optim::Adam& adam, 
   at::Tensor rng;
   ra.read("torch_rng", rng);
   set_generator_state(rng);
-  // A checkpoint of a run without the average resumes with one that starts now.
+  // A checkpoint of a run without the average resumes with one that starts now (the caller says so).
   if (ema && fs::exists(dir / "ema.pt")) ema->load((dir / "ema.pt").string());
   return st;
 }

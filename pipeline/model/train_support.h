@@ -70,7 +70,8 @@ class WeightEma {
   void copy_to_module();
 
   void save(const std::string& path) const;
-  // Throws, naming the file, if it holds another number or shape of parameters.
+  // Throws, naming the file, if it holds another number or shape of parameters, or was kept with another
+  // decay or start step.
   void load(const std::string& path);
 
  private:
@@ -83,7 +84,8 @@ class WeightEma {
 
 // A resumable training state in one directory: the module's weights (model.pt), Adam's moments
 // (optimizer.pt), libtorch's CPU generator (rng.pt), the weight average when the run keeps one (ema.pt) and
-// the trainer's own JSON (state.json: step, sampler states, architecture). Written to DIR.tmp and renamed, so a kill mid-write leaves the previous checkpoint.
+// the trainer's own JSON (state.json: step, sampler states, architecture). Written to DIR.tmp and renamed, so
+// a kill mid-write leaves the previous checkpoint.
 struct TrainCheckpoint {
   std::filesystem::path dir;
 
