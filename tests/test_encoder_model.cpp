@@ -174,6 +174,9 @@ TEST_CASE("encoder configs: presets load, unknown keys and bad values are reject
   CHECK(base.hidden > 0);
   CHECK(base.train.batch == cpu.train.batch);  // the same budget as the encoder preset
   CHECK(base.train.steps == cpu.train.steps);
+  CHECK(base.train.weight_ema == cpu.train.weight_ema);  // and the same weight average
+  CHECK(base.train.weight_ema_start == cpu.train.weight_ema_start);
+  CHECK(cpu.train.weight_ema > 0);
 
   CHECK_THROWS_WITH(parse_encoder_config("d_model: 64\nheads: 4\nlayers: 3\n", "x.yaml"), Catch::Contains("layers"));
   CHECK_THROWS_WITH(parse_encoder_config("d_model: 30\nheads: 4\n", "x.yaml"), Catch::Contains("heads"));

@@ -28,6 +28,8 @@ train:
   setups: train
   noisy_input: true
   grad_clip: 0.0
+  weight_ema: 0.999             # ship the weights' moving average from step 1600, not the last step (RESULTS.md)
+  weight_ema_start: 1600
   checkpoint_every: 400
   log_every: 25
   val_every: 800

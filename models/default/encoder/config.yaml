@@ -20,6 +20,8 @@ recon_latents: gumbel
 joint_loss_weight: 400
 train:
   lr: 0.00029999999999999997
+  lr_schedule: constant
+  lr_min: 0
   batch: 16
   epochs: 0
   steps: 6400
@@ -27,6 +29,8 @@ train:
   setups: train
   noisy_input: true
   grad_clip: 0
+  weight_ema: 0.999
+  weight_ema_start: 1600
   checkpoint_every: 400
   log_every: 25
   val_every: 800
