@@ -4,6 +4,7 @@ ego4o_add_test(test_daemon_control LABEL unit LIBS ego4o_runtime)
 ego4o_add_test(test_daemon_estimator LABEL unit LIBS ego4o_runtime)
 ego4o_add_test(test_daemon_ingest LABEL unit LIBS ego4o_runtime)
 ego4o_add_test(test_daemon_config LABEL unit LIBS ego4o_runtime)
+ego4o_add_test(test_daemon_signals LABEL unit LIBS ego4o_runtime)
 
 # In-process daemons on loopback ports the OS picks (tcp://127.0.0.1:0), each bounded to seconds.
 ego4o_add_test(test_daemon_live LABEL integration LIBS ego4o_runtime)

@@ -10,9 +10,15 @@ namespace ego4o::runtime {
 
 SignalWaiter::SignalWaiter() {
   sigemptyset(&set_);
-  sigaddset(&set_, SIGINT);
-  sigaddset(&set_, SIGTERM);
-  sigaddset(&set_, SIGHUP);  // the terminal went away: stop cleanly, so the recording gets its footer
+  // SIGHUP: the terminal went away; stop cleanly, so the recording gets its footer. A signal that is ignored
+  // when we start stays ignored: nohup ignores SIGHUP and a script's background job SIGINT, so that closing the
+  // terminal or pressing Ctrl-C on the script leaves the daemon running. Blocking it would undo that, since Linux
+  // keeps a blocked signal pending (for sigtimedwait) even while its action is SIG_IGN.
+  for (const int sig : {SIGINT, SIGTERM, SIGHUP}) {
+    struct sigaction current {};
+    sigaction(sig, nullptr, &current);
+    if (current.sa_handler != SIG_IGN) sigaddset(&set_, sig);
+  }
   pthread_sigmask(SIG_BLOCK, &set_, &old_);
   // A write to a closed pipe (stderr piped into a pager that quit) must be an EPIPE error, not a kill.
   struct sigaction ignore {};
@@ -37,7 +43,7 @@ std::optional<int> SignalWaiter::wait(std::chrono::milliseconds timeout) {
 }
 
 void SignalWaiter::allow_forced_quit() {
-  if (forced_quit_armed_) return;
+  if (forced_quit_armed_ || !sigismember(&set_, SIGINT)) return;
   struct sigaction old {};
   sigaction(SIGINT, nullptr, &old);
   if (old.sa_handler == SIG_IGN) return;  // started with SIGINT ignored (nohup, a script's background job)

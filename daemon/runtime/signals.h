@@ -8,9 +8,10 @@
 
 namespace ego4o::runtime {
 
-// Blocks SIGINT, SIGTERM and SIGHUP in the constructing thread, and ignores SIGPIPE while it lives; threads created afterwards inherit the
-// mask, so the signals stay pending for wait(). Construct it first, before any thread exists
-// (the ZeroMQ context starts I/O threads). The destructor restores the previous mask.
+// Blocks SIGINT, SIGTERM and SIGHUP in the constructing thread (each one that is not ignored at that moment:
+// nohup's SIGHUP, a background job's SIGINT stay ignored), and ignores SIGPIPE while it lives; threads
+// created afterwards inherit the mask, so the signals stay pending for wait(). Construct it first, before
+// any thread exists (the ZeroMQ context starts I/O threads). The destructor restores the previous mask.
 class SignalWaiter {
  public:
   SignalWaiter();
