@@ -32,6 +32,7 @@ TEST_CASE("SIGINT, SIGTERM and SIGHUP are waited for as values and never run a h
   for (const int sig : {SIGINT, SIGTERM, SIGHUP}) {
     INFO("signal " << sig);
     const int status = in_child([sig] {
+      ::signal(sig, SIG_DFL);  // whatever the test runner inherited (a background job ignores SIGINT)
       SignalWaiter w;
       if (w.wait(10ms)) return 2;  // nothing pending yet
       ::raise(sig);                // blocked: stays pending instead of killing
@@ -45,6 +46,7 @@ TEST_CASE("SIGINT, SIGTERM and SIGHUP are waited for as values and never run a h
 
 TEST_CASE("after the first Ctrl-C, a second one kills at once; SIGPIPE is ignored meanwhile", "[daemon][signals]") {
   const int status = in_child([] {
+    ::signal(SIGINT, SIG_DFL);
     SignalWaiter w;
     ::raise(SIGPIPE);  // ignored while the waiter lives (a closed pipe is an EPIPE error, not a kill)
     ::raise(SIGINT);

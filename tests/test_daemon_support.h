@@ -278,7 +278,19 @@ class Child {
     posix_spawn_file_actions_init(&fa);
     posix_spawn_file_actions_addopen(&fa, 1, stdout_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
     posix_spawn_file_actions_addopen(&fa, 2, stderr_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    const int rc = posix_spawn(&pid_, args[0], &fa, nullptr, args.data(), environ);
+    // The stop signals at their default action and unblocked, as from an interactive shell: the tests send
+    // them, and a daemon keeps a signal that is ignored at its start ignored (a runner under nohup ignores SIGHUP).
+    posix_spawnattr_t attr;
+    posix_spawnattr_init(&attr);
+    sigset_t stop_signals, none;
+    sigemptyset(&stop_signals);
+    for (const int sig : {SIGINT, SIGTERM, SIGHUP}) sigaddset(&stop_signals, sig);
+    sigemptyset(&none);
+    posix_spawnattr_setsigdefault(&attr, &stop_signals);
+    posix_spawnattr_setsigmask(&attr, &none);
+    posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETSIGDEF | POSIX_SPAWN_SETSIGMASK);
+    const int rc = posix_spawn(&pid_, args[0], &fa, &attr, args.data(), environ);
+    posix_spawnattr_destroy(&attr);
     posix_spawn_file_actions_destroy(&fa);
     REQUIRE(rc == 0);
   }
