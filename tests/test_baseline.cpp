@@ -87,6 +87,31 @@ TEST_CASE("train_baseline writes a flat model directory that loads in one call",
   CHECK_THROWS_WITH(load_capture_model(test::temp_dir("baseline_empty").string()), Catch::Contains("model.json"));
 }
 
+TEST_CASE("the baseline keeps and ships the same weight average as the encoder", "[baseline]") {
+  const auto ds = test::synthetic_dataset(8, 4, 16);
+  CaptureTrainOptions opt;
+  opt.console = false;
+  opt.out_dir = test::temp_dir("baseline_train_plain").string();
+  const auto plain = train_baseline(tiny_baseline(), ds, opt);
+  auto cfg = tiny_baseline();
+  cfg.train.weight_ema = 0.5;
+  cfg.train.weight_ema_start = 2;
+  cfg.train.val_every = 3;
+  opt.out_dir = test::temp_dir("baseline_train_ema").string();
+  const auto res = train_baseline(cfg, ds, opt);
+  REQUIRE(res.finished);
+  CHECK(res.loss == plain.loss);  // the average leaves training alone
+  CHECK(res.ema_updates == 3);    // steps 2..4
+  const auto m = load_capture_model(opt.out_dir);
+  CHECK(m->info["training"]["weight_ema"]["updates"] == 3);
+  CHECK(m->info["training"]["final"] == m->info["training"]["validation"].back()["weight_ema"]);
+  const auto imu = torch::from_blob(const_cast<float*>(ds.val.imu.data()), {4, 16, 5, 12}, torch::kFloat);
+  const auto active = mask_tensor({0x1f, 0x2, 0x9, 0x14});
+  const auto shipped = predict_features(*m, imu, active);
+  CHECK(torch::equal(predict_features(*res.model, imu, active), shipped));
+  CHECK_FALSE(torch::equal(predict_features(*plain.model, imu, active), shipped));
+}
+
 TEST_CASE("the baseline trains on the same extra pools as the encoder", "[baseline]") {
   const auto ds = test::synthetic_dataset(8, 4, 16);
   const auto extra = test::synthetic_extra_dataset(12, 8);

@@ -291,8 +291,10 @@ void run_loop(const CaptureTrainSettings& tc, TrainHooks& hooks, const std::vect
     };
     res.val = hooks.validate();
     const auto t1 = Clock::now();
-    if (ema && ema->has_average()) {
-      const model::WeightEma::Applied averaged(*ema);
+    if (res.val.windows > 0) log_val("", res.val, std::chrono::duration<double>(t1 - t0).count());
+    const bool averaged = ema && ema->has_average();
+    if (averaged) {
+      const model::WeightEma::Applied swap(*ema);
       val_ema = hooks.validate();
     }
     const auto t2 = Clock::now();
@@ -302,8 +304,7 @@ void run_loop(const CaptureTrainSettings& tc, TrainHooks& hooks, const std::vect
     json h = val_json(res.val, hooks.kind == "encoder");
     h["step"] = step;
     h["epoch"] = static_cast<double>(step) / epoch_steps;
-    log_val("", res.val, std::chrono::duration<double>(t1 - t0).count());
-    if (ema && ema->has_average()) {
+    if (averaged) {
       h["weight_ema"] = val_json(val_ema, hooks.kind == "encoder");
       log_val(" (weight average)", val_ema, std::chrono::duration<double>(t2 - t1).count());
     }
