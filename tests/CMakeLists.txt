@@ -11,7 +11,7 @@ function(ego4o_add_test name)
   target_compile_definitions(${name} PRIVATE EGO4O_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                              EGO4O_BINARY_DIR="${PROJECT_BINARY_DIR}")
   add_test(NAME ${name} COMMAND ${name} WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
-  set_tests_properties(${name} PROPERTIES LABELS "${T_LABEL}" SKIP_RETURN_CODE 4)
+  set_tests_properties(${name} PROPERTIES LABELS "${T_LABEL}")
 endfunction()
 
 ego4o_add_test(test_rotation LABEL unit LIBS ego4o_core)

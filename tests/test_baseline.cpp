@@ -107,9 +107,8 @@ TEST_CASE("the baseline keeps and ships the same weight average as the encoder",
   CHECK(m->info["training"]["final"] == m->info["training"]["validation"].back()["weight_ema"]);
   const auto imu = torch::from_blob(const_cast<float*>(ds.val.imu.data()), {4, 16, 5, 12}, torch::kFloat);
   const auto active = mask_tensor({0x1f, 0x2, 0x9, 0x14});
-  const auto shipped = predict_features(*m, imu, active);
-  CHECK(torch::equal(predict_features(*res.model, imu, active), shipped));
-  CHECK_FALSE(torch::equal(predict_features(*plain.model, imu, active), shipped));
+  // The trained weights end where the plain run's do; what was written is something else: the average.
+  CHECK_FALSE(torch::equal(predict_features(*plain.model, imu, active), predict_features(*m, imu, active)));
 }
 
 TEST_CASE("the baseline trains on the same extra pools as the encoder", "[baseline]") {

@@ -45,18 +45,44 @@ TEST_CASE("SIGINT, SIGTERM and SIGHUP are waited for as values and never run a h
 }
 
 TEST_CASE("after the first Ctrl-C, a second one kills at once; SIGPIPE is ignored meanwhile", "[daemon][signals]") {
-  const int status = in_child([] {
+  int fds[2];
+  REQUIRE(::pipe(fds) == 0);
+  const int status = in_child([&fds] {
     ::signal(SIGINT, SIG_DFL);
     SignalWaiter w;
     ::raise(SIGPIPE);  // ignored while the waiter lives (a closed pipe is an EPIPE error, not a kill)
     ::raise(SIGINT);
     if (!w.wait(1000ms)) return 2;
+    const char first = 'w';  // the first Ctrl-C was a value, not a kill
+    if (::write(fds[1], &first, 1) != 1) return 3;
     w.allow_forced_quit();  // the orderly stop begins
     ::raise(SIGINT);        // the user presses again
     return 4;               // not reached: the default action ends the process
   });
+  ::close(fds[1]);
+  char got = 0;
+  CHECK(::read(fds[0], &got, 1) == 1);
+  CHECK(got == 'w');
+  ::close(fds[0]);
   REQUIRE(WIFSIGNALED(status));
   CHECK(WTERMSIG(status) == SIGINT);
+}
+
+TEST_CASE("a second SIGTERM or SIGHUP during the stop is answered, not a kill when the waiter goes", "[daemon][signals]") {
+  const int status = in_child([] {
+    ::signal(SIGTERM, SIG_DFL);
+    ::signal(SIGHUP, SIG_DFL);
+    {
+      SignalWaiter w;
+      ::raise(SIGHUP);
+      if (!w.wait(1000ms)) return 2;  // the stop begins
+      ::raise(SIGHUP);                // the shell re-sends it
+      ::raise(SIGTERM);
+    }  // the mask is restored here
+    return 0;
+  });
+  REQUIRE(WIFEXITED(status));
+  CHECK(WEXITSTATUS(status) == 0);
 }
 
 TEST_CASE("a signal ignored at start (nohup's SIGHUP, a background job's SIGINT) stays ignored", "[daemon][signals]") {

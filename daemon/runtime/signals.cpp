@@ -28,6 +28,11 @@ SignalWaiter::SignalWaiter() {
 }
 
 SignalWaiter::~SignalWaiter() {
+  // A second SIGTERM or SIGHUP during the stop (bash re-sends SIGHUP to its jobs on hang-up) is still pending;
+  // unblocking it would kill the process at its default action after a clean stop. It has been answered.
+  const timespec zero{};
+  while (sigtimedwait(&set_, nullptr, &zero) > 0) {
+  }
   if (forced_quit_armed_) sigaction(SIGINT, &old_int_, nullptr);
   sigaction(SIGPIPE, &old_pipe_, nullptr);
   pthread_sigmask(SIG_SETMASK, &old_, nullptr);
