@@ -36,8 +36,8 @@ std::string live_yaml(const std::string& rec, const std::string& sim_extra, bool
                                sim_extra);
 }
 
-std::string replay_yaml(const std::string& rec) {
-  return test::daemon_yaml("  send_hwm: 100000\n  wait_for_subscribers: 1\n  wait_timeout_s: 5\n",
+std::string replay_yaml(const std::string& rec, const std::string& speed = "0", const std::string& publish_extra = "") {
+  return test::daemon_yaml("  send_hwm: 100000\n  wait_for_subscribers: 1\n  wait_timeout_s: 5\n" + publish_extra,
                            kStream +
                                "  deterministic: true\n"
                                "imu:\n"
@@ -46,13 +46,15 @@ std::string replay_yaml(const std::string& rec) {
                                "      path: " +
                                rec +
                                "\n"
-                               "      speed: 0\n");
+                               "      speed: " +
+                               speed + "\n");
 }
 
-// Runs a daemon to its end with one subscriber attached; returns its poses and events.
+// Runs a daemon to its end with one subscriber attached; returns its poses, events and status messages.
 struct Run {
   std::vector<v1::Pose> poses;
   std::vector<v1::Event> events;
+  std::vector<v1::Status> statuses;
   runtime::RunResult result;
 };
 
@@ -65,7 +67,8 @@ Run run_daemon(zmq::context_t& ctx, const std::string& yaml, bool live_clock, st
   REQUIRE(d.wait_done(30.0));
   std::this_thread::sleep_for(std::chrono::milliseconds(100));
   sub.stop();
-  return {sub.decoded<v1::Pose>("pose"), sub.decoded<v1::Event>("event"), d.result()};
+  return {sub.decoded<v1::Pose>("pose"), sub.decoded<v1::Event>("event"), sub.decoded<v1::Status>("status"),
+          d.result()};
 }
 
 // Bitwise equality of everything but seq and publish time (replays publish on their own schedule).
@@ -270,20 +273,12 @@ TEST_CASE("a damaged set_active_sensors record in a recording is skipped and cou
   }
 
   // At speed 1 the run lasts the recording's 3 s, long enough for status messages after the records.
-  const std::string yaml = test::daemon_yaml("  wait_for_subscribers: 1\n  wait_timeout_s: 5\n  status_period_s: 0.2\n",
-                                             kStream + "  deterministic: true\nimu:\n  - driver: replay\n    options:\n"
-                                                       "      path: " + bad + "\n      speed: 1\n");
-  DaemonThread d(DaemonThread::options(yaml, false));
-  Subscriber sub(ctx, d.pub());
-  REQUIRE(d.wait_done(30.0));
-  std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  sub.stop();
-  CHECK(d.result().exit_code == 0);
-  CHECK_THAT(d.result().reason, Catch::Contains("finished"));
-  const auto statuses = sub.decoded<v1::Status>("status");
-  REQUIRE_FALSE(statuses.empty());
-  CHECK(test::error_count(statuses.back(), "driver_parse_error") == 3);
-  const auto poses = sub.decoded<v1::Pose>("pose");
+  const Run b = run_daemon(ctx, replay_yaml(bad, "1", "  status_period_s: 0.2\n"), false, std::nullopt);
+  CHECK(b.result.exit_code == 0);
+  CHECK_THAT(b.result.reason, Catch::Contains("finished"));
+  REQUIRE_FALSE(b.statuses.empty());
+  CHECK(test::error_count(b.statuses.back(), "driver_parse_error") == 3);
+  const auto& poses = b.poses;
   REQUIRE_FALSE(poses.empty());
   bool applied = false;
   for (const auto& p : poses) applied = applied || p.active_sensors() == 0b01110;

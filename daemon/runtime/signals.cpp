@@ -48,11 +48,9 @@ std::optional<int> SignalWaiter::wait(std::chrono::milliseconds timeout) {
 }
 
 void SignalWaiter::allow_forced_quit() {
+  // Not in the set: SIGINT was ignored at start (a script's background job), and stays so.
   if (forced_quit_armed_ || !sigismember(&set_, SIGINT)) return;
-  struct sigaction old {};
-  sigaction(SIGINT, nullptr, &old);
-  if (old.sa_handler == SIG_IGN) return;  // started with SIGINT ignored (nohup, a script's background job)
-  old_int_ = old;
+  sigaction(SIGINT, nullptr, &old_int_);
   forced_quit_armed_ = true;
   struct sigaction dfl {};
   dfl.sa_handler = SIG_DFL;

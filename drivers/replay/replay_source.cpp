@@ -135,8 +135,10 @@ bool ReplaySource::play_pass(std::stop_token stop, SampleSink& sink, Pacer& pace
   auto count_errors = [&] {
     const auto& rep = reader.report();
     const uint64_t seen = rep.bad_records + rep.chunks_discarded;
-    if (seen > counted) stats_.parse_errors.fetch_add(seen - counted, std::memory_order_relaxed);
-    counted = std::max(counted, seen);
+    if (seen > counted) {  // the report only grows
+      stats_.parse_errors.fetch_add(seen - counted, std::memory_order_relaxed);
+      counted = seen;
+    }
   };
   while (auto rec = reader.next()) {
     count_errors();

@@ -253,7 +253,7 @@ void run_loop(const CaptureTrainSettings& tc, TrainHooks& hooks, const std::vect
     if (ema && step >= tc.weight_ema_start && !ema->has_average()) {
       log.warn("the checkpoint keeps no weight average; averaging starts at step {}", step + 1);
     }
-    if (!ema && fs::exists(ckpt.dir() / "ema.pt")) {
+    if (!ema && ckpt.files.has_weight_average()) {
       log.warn("the checkpoint keeps a weight average but train.weight_ema is 0: the model will hold the trained "
                "weights");
     }
@@ -298,8 +298,9 @@ void run_loop(const CaptureTrainSettings& tc, TrainHooks& hooks, const std::vect
       val_ema = hooks.validate();
     }
     const auto t2 = Clock::now();
-    val_seconds += std::chrono::duration<double>(t2 - t0).count();
-    val_since_last += std::chrono::duration<double>(t2 - t0).count();
+    const double dt = std::chrono::duration<double>(t2 - t0).count();
+    val_seconds += dt;
+    val_since_last += dt;
     if (res.val.windows == 0) return;
     json h = val_json(res.val, hooks.kind == "encoder");
     h["step"] = step;

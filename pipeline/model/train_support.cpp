@@ -97,11 +97,8 @@ void WeightEma::update(int64_t step) {
 
 WeightEma::Applied::Applied(WeightEma& ema) : ema_(ema) {
   if (!ema_.has_average()) return;
-  torch::NoGradGuard ng;
-  for (size_t i = 0; i < ema_.params_.size(); ++i) {
-    live_.push_back(ema_.params_[i].detach().clone());
-    ema_.params_[i].detach().copy_(ema_.avg_[i]);
-  }
+  for (const auto& p : ema_.params_) live_.push_back(p.detach().clone());
+  ema_.copy_to_module();
 }
 
 WeightEma::Applied::~Applied() {
@@ -137,24 +134,24 @@ void WeightEma::load(const std::string& path) {
     throw std::runtime_error(path + ": the weight average was kept with another train.weight_ema or "
                              "train.weight_ema_start; resume with the run's own settings or start a fresh run");
   }
+  // Exactly one entry per parameter, of its shape and type (an entry past the last one means a larger model).
   std::vector<at::Tensor> avg;
-  for (size_t i = 0; updates > 0 && i < params_.size(); ++i) {
+  for (size_t i = 0; updates > 0 && i <= params_.size(); ++i) {
     at::Tensor t;
-    if (!a.try_read("p" + std::to_string(i), t) || !t.sizes().equals(params_[i].sizes()) ||
-        t.scalar_type() != params_[i].scalar_type()) {
-      throw std::runtime_error(path + ": the weight average does not match the model's parameters");
-    }
-    avg.push_back(t);
-  }
-  at::Tensor extra;
-  if (updates > 0 && a.try_read("p" + std::to_string(params_.size()), extra)) {
-    throw std::runtime_error(path + ": the weight average does not match the model's parameters");
+    const bool found = a.try_read("p" + std::to_string(i), t);
+    const bool fits = i < params_.size() ? found && t.sizes().equals(params_[i].sizes()) &&
+                                               t.scalar_type() == params_[i].scalar_type()
+                                         : !found;
+    if (!fits) throw std::runtime_error(path + ": the weight average does not match the model's parameters");
+    if (found) avg.push_back(t);
   }
   avg_ = std::move(avg);
   updates_ = updates;
 }
 
 bool TrainCheckpoint::exists() const { return fs::exists(dir / "state.json"); }
+
+bool TrainCheckpoint::has_weight_average() const { return fs::exists(dir / "ema.pt"); }
 
 void TrainCheckpoint::save(torch::nn::Module& module, torch::optim::Adam& adam, const json& state,
                            const WeightEma* ema) const {
@@ -205,7 +202,7 @@ json TrainCheckpoint::load(torch::nn::Module& module, torch::optim::Adam& adam, 
   ra.read("torch_rng", rng);
   set_generator_state(rng);
   // A checkpoint of a run without the average resumes with one that starts now (the caller says so).
-  if (ema && fs::exists(dir / "ema.pt")) ema->load((dir / "ema.pt").string());
+  if (ema && has_weight_average()) ema->load((dir / "ema.pt").string());
   return st;
 }
 

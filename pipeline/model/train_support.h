@@ -90,6 +90,7 @@ struct TrainCheckpoint {
   std::filesystem::path dir;
 
   bool exists() const;
+  bool has_weight_average() const;  // the run kept one (ema.pt)
   void save(torch::nn::Module& module, torch::optim::Adam& adam, const nlohmann::json& state,
             const WeightEma* ema = nullptr) const;
   // Reads state.json, checks that each key of `must_match` holds the same value there (kind, architecture),
