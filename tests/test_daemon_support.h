@@ -322,11 +322,4 @@ class Child {
   bool exited_ = false;
 };
 
-inline std::string read_text(const std::filesystem::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
 }  // namespace ego4o::test

@@ -3,6 +3,9 @@
 #include <torch/torch.h>
 #include <catch2/catch.hpp>
 
+#include <sys/wait.h>
+
+#include <cstdlib>
 #include <filesystem>
 
 #include "pipeline/capture/capture_eval.h"
@@ -113,6 +116,52 @@ TEST_CASE("joint dumps hold GT and prediction per window, little-endian float32"
   const auto diff = d.data.select(1, 1) - d.data.select(1, 0);  // the 10 cm lift in y only
   CHECK(diff.select(-1, 1).sub(0.1f).abs().max().item<float>() < 1e-5f);
   CHECK(diff.select(-1, 0).abs().max().item<float>() < 1e-5f);
+}
+
+TEST_CASE("the example scorer (numpy) reproduces the C++ metrics from a joint dump", "[eval]") {
+  const auto ds = test::synthetic_dataset(2, 5, 16);
+  const auto mean = torch::zeros({263}), stdv = torch::ones({263});
+  // The ground truth with a fixed ripple on every feature: rotations, velocities and positions all go wrong,
+  // so each metric has something to measure.
+  const auto exact = oracle(ds.val);
+  FeaturePredictor rippled = [&exact](const at::Tensor& imu, const at::Tensor& active, const std::vector<int64_t>& ids) {
+    auto f = exact(imu, active, ids);
+    return f + 0.05f * torch::sin(0.37f * torch::arange(f.numel(), torch::kFloat).reshape(f.sizes()));
+  };
+  const auto dir = test::temp_dir("encoder_dump_scorer");
+  CaptureEvalOptions opt;
+  opt.setups = parse_setups("H,all");
+  opt.dump_dir = dir.string();
+  const auto rep = evaluate_capture(rippled, mean, stdv, 4, ds.val, 30.0, opt);
+  REQUIRE(rep.setups.size() == 2);
+
+  const std::string cmd = "/usr/bin/python3 examples/python/score_dump.py " + (dir / "H.json").string() + " " +
+                          (dir / "all.json").string() + " --json " + (dir / "scores.json").string() + " >" +
+                          (dir / "py.out").string() + " 2>" + (dir / "py.err").string();
+  const int rc = std::system(cmd.c_str());
+  INFO("python stderr: " << test::read_text(dir / "py.err"));
+  REQUIRE(rc == 0);
+  const auto scores = nlohmann::json::parse(test::read_text(dir / "scores.json"));
+  for (const auto& s : rep.setups) {
+    INFO("setup " << s.name);
+    const auto& p = scores.at(s.name);
+    CHECK(s.mpjpe_mm > 1.0);
+    CHECK(p.at("windows").get<int>() == 5);
+    CHECK(p.at("mpjpe_mm").get<double>() == Approx(s.mpjpe_mm).epsilon(1e-4));
+    CHECK(p.at("pa_mpjpe_mm").get<double>() == Approx(s.pa_mpjpe_mm).epsilon(1e-4));
+    CHECK(p.at("global_mpjpe_mm").get<double>() == Approx(s.global_mpjpe_mm).epsilon(1e-4));
+    CHECK(p.at("jitter_km_s3").get<double>() == Approx(s.jitter_km_s3).epsilon(1e-4));
+    CHECK(p.at("gt_jitter_km_s3").get<double>() == Approx(s.gt_jitter_km_s3).epsilon(1e-4));
+  }
+
+  // A data file shorter than its header says is refused by name, with exit code 1.
+  fs::resize_file(dir / "H.f32", fs::file_size(dir / "H.f32") - 4);
+  const std::string bad = "/usr/bin/python3 examples/python/score_dump.py " + (dir / "H.json").string() + " >" +
+                          (dir / "py.out").string() + " 2>" + (dir / "py.err").string();
+  const int bad_rc = std::system(bad.c_str());
+  CHECK(WIFEXITED(bad_rc));
+  CHECK(WEXITSTATUS(bad_rc) == 1);
+  CHECK_THAT(test::read_text(dir / "py.err"), Catch::Contains("H.f32") && Catch::Contains("the header says"));
 }
 
 TEST_CASE("a capture model evaluates through the same path, argmax, sampled or expected codes", "[eval]") {
