@@ -5,6 +5,7 @@
 
 #include <sys/wait.h>
 
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 
@@ -153,6 +154,28 @@ TEST_CASE("the example scorer (numpy) reproduces the C++ metrics from a joint du
     CHECK(p.at("jitter_km_s3").get<double>() == Approx(s.jitter_km_s3).epsilon(1e-4));
     CHECK(p.at("gt_jitter_km_s3").get<double>() == Approx(s.gt_jitter_km_s3).epsilon(1e-4));
   }
+
+  // A prediction turned about the vertical from frame 1 on (feature 0 of row 0 is half the yaw step): the
+  // scorer's yaw-aligned MPJPE takes the turn out, and it reports the turn.
+  FeaturePredictor turned = [&exact](const at::Tensor& imu, const at::Tensor& active, const std::vector<int64_t>& ids) {
+    auto f = exact(imu, active, ids);
+    f.select(1, 0).select(1, 0).add_(0.1f);
+    return f;
+  };
+  const auto turned_dir = test::temp_dir("encoder_dump_scorer_turned");
+  CaptureEvalOptions one;
+  one.setups = parse_setups("H");
+  one.dump_dir = turned_dir.string();
+  const auto tr = evaluate_capture(turned, mean, stdv, 4, ds.val, 30.0, one);
+  const std::string turned_cmd = "/usr/bin/python3 examples/python/score_dump.py " + (turned_dir / "H.json").string() +
+                                 " --json " + (turned_dir / "scores.json").string() + " >" +
+                                 (turned_dir / "py.out").string() + " 2>" + (turned_dir / "py.err").string();
+  REQUIRE(std::system(turned_cmd.c_str()) == 0);
+  const auto ts = nlohmann::json::parse(test::read_text(turned_dir / "scores.json")).at("H");
+  CHECK(tr.setups[0].mpjpe_mm > 10.0);
+  CHECK(ts.at("mpjpe_mm").get<double>() == Approx(tr.setups[0].mpjpe_mm).epsilon(1e-4));
+  CHECK(ts.at("yaw_aligned_mpjpe_mm").get<double>() < 1e-2);
+  CHECK(ts.at("mean_abs_yaw_error_deg").get<double>() == Approx(0.2 * 180.0 / M_PI * 15.0 / 16.0).epsilon(1e-3));
 
   // A data file shorter than its header says is refused by name, with exit code 1.
   fs::resize_file(dir / "H.f32", fs::file_size(dir / "H.f32") - 4);

@@ -8,6 +8,10 @@ from both skeletons (no rotation alignment) and averages the L2 error over the 2
 over windows; PA-MPJPE aligns each predicted frame to the ground truth with a similarity transform (Umeyama);
 jitter is the mean norm of the third difference of the global predicted positions times fps^3, in km/s^3, at
 the dump's own frame rate. The dump format is in docs/TRAINING.md ("Joint dumps").
+
+It also reports a diagnostic the C++ evaluation does not: the MPJPE after the best rotation of each predicted
+frame about the vertical axis through the root (yaw_aligned_mpjpe_mm). The gap between it and the MPJPE is
+what a wrong heading costs, the one rotation the paper's MPJPE does not align.
 """
 import argparse
 import json
@@ -49,6 +53,14 @@ def score(header, data):
     gt, pred = data[:, 0], data[:, 1]  # [N, T, J, 3]
     rel_err = np.linalg.norm((pred - pred[:, :, :1]) - (gt - gt[:, :, :1]), axis=-1)  # [N, T, J]
     frames = gt.shape[0] * gt.shape[1]
+    # Best yaw per frame (Y up): the angle that rotates the root-relative prediction onto the ground truth
+    # in the horizontal plane, in closed form.
+    g, p = gt - gt[:, :, :1], pred - pred[:, :, :1]
+    yaw = np.arctan2((p[..., 2] * g[..., 0] - p[..., 0] * g[..., 2]).sum(-1),
+                     (p[..., 0] * g[..., 0] + p[..., 2] * g[..., 2]).sum(-1))[..., None]
+    q = p.copy()
+    q[..., 0] = np.cos(yaw) * p[..., 0] + np.sin(yaw) * p[..., 2]
+    q[..., 2] = -np.sin(yaw) * p[..., 0] + np.cos(yaw) * p[..., 2]
     pa_sum = 0.0
     for w in range(gt.shape[0]):
         for t in range(gt.shape[1]):
@@ -64,6 +76,8 @@ def score(header, data):
         "frames": int(frames),
         "mpjpe_mm": float(1000.0 * rel_err.mean()),
         "pa_mpjpe_mm": float(1000.0 * pa_sum / frames),
+        "yaw_aligned_mpjpe_mm": float(1000.0 * np.linalg.norm(q - g, axis=-1).mean()),
+        "mean_abs_yaw_error_deg": float(np.degrees(np.abs(yaw)).mean()),
         "global_mpjpe_mm": float(1000.0 * np.linalg.norm(pred - gt, axis=-1).mean()),
         "jitter_km_s3": jitter(pred),
         "gt_jitter_km_s3": jitter(gt),
@@ -84,7 +98,7 @@ def main():
             return 1
         out[header["name"]] = s = score(header, data)
         print(f"{header['name']:<16} {s['windows']:4d} windows  MPJPE {s['mpjpe_mm']:7.2f} mm  "
-              f"PA {s['pa_mpjpe_mm']:7.2f} mm  global {s['global_mpjpe_mm']:7.2f} mm  jitter {s['jitter_km_s3']:.3f} km/s3")
+              f"PA {s['pa_mpjpe_mm']:7.2f} mm  yaw-aligned {s['yaw_aligned_mpjpe_mm']:7.2f} mm  global {s['global_mpjpe_mm']:7.2f} mm  jitter {s['jitter_km_s3']:.3f} km/s3")
     if args.json:
         with open(args.json, "w") as f:
             json.dump(out, f, indent=2)
