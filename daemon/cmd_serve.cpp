@@ -43,7 +43,7 @@ void add_serve_command(CLI::App& app, int& rc) {
   cmd->add_option("--record", a->record, "Record every raw input from the start into this file (record.path)");
   cmd->add_option("--pub", a->pub, "Override publish.pub_endpoint");
   cmd->add_option("--control", a->control, "Override publish.control_endpoint");
-  cmd->add_option("--log-level", a->log_level, "Override log_level (trace, debug, info, warn, error, off)");
+  cmd->add_option("--log-level", a->log_level, "Override log_level")->check(CLI::IsMember(kLogLevels));
   cmd->callback([a, &rc] {
     runtime::log_to_stderr();
     runtime::RuntimeOptions opt;

@@ -30,8 +30,7 @@ DaemonConfig parse(core::ConfigReader r) {
   DaemonConfig c;
   c.source_file = r.file();
   r.get("log_level", c.log_level);
-  static const std::vector<std::string> levels = {"trace", "debug", "info", "warn", "error", "off"};
-  r.check(std::find(levels.begin(), levels.end(), c.log_level) != levels.end(), "log_level",
+  r.check(std::find(kLogLevels.begin(), kLogLevels.end(), c.log_level) != kLogLevels.end(), "log_level",
           "must be one of trace, debug, info, warn, error, off");
   r.get("description", c.description);
   r.check(c.description.size() <= 4096, "description", "must be at most 4096 bytes (as set_description over the control socket)");

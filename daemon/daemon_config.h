@@ -87,9 +87,12 @@ struct RecordSection {
   bool sync = false;                 // fdatasync each chunk (survives power loss)
 };
 
+// The values of log_level and `serve --log-level` (spdlog's names; spdlog reads any other name as "off").
+inline const std::vector<std::string> kLogLevels = {"trace", "debug", "info", "warn", "error", "off"};
+
 struct DaemonConfig {
   std::string source_file;
-  std::string log_level = "info";
+  std::string log_level = "info";  // one of kLogLevels
   ModelSection model;
   StreamSection stream;
   PublishSection publish;

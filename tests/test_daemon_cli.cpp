@@ -125,6 +125,16 @@ TEST_CASE("serve stops with exit code 0 on SIGINT and on the control shutdown", 
 TEST_CASE("startup errors exit 1 and name the key or the endpoint", "[daemon][integration][cli]") {
   const auto dir = test::daemon_temp_dir("daemon_cli_errors");
   {
+    // spdlog reads an unknown level name as "off": refused on the command line, as log_level is in the file.
+    Child serve({kExe, "serve", "--config", "configs/test-serve.yaml", "--log-level", "INFO"},
+                (dir / "level.out").string(), (dir / "level.err").string());
+    const auto rc = serve.wait(20.0);
+    REQUIRE(rc);
+    CHECK(*rc != 0);
+    CHECK_THAT(test::read_text(dir / "level.err") + test::read_text(dir / "level.out"),
+               Catch::Contains("--log-level") && Catch::Contains("INFO"));
+  }
+  {
     std::ofstream(dir / "bad.yaml") << "model:\n  kind: kinematic\npublish:\n  num_joints: 23\n";
     Child serve({kExe, "serve", "--config", (dir / "bad.yaml").string()}, (dir / "bad.out").string(),
                 (dir / "bad.err").string());

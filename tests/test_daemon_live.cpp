@@ -182,9 +182,43 @@ TEST_CASE("a live daemon publishes poses at the model rate, survives a lost sens
   CHECK(mid.model_latency().count() > 0);
   CHECK(test::error_count(mid, "publish_drop") == 0);
   CHECK(test::error_count(mid, "control_parse_error") == 0);
+  CHECK(test::error_count(statuses.back(), "resampler_silence_frames") == 0);  // one sensor lost, never all
   std::cout << "live: latency newest sample -> publish p50 " << mid.latency().p50_ms() << " ms, p99 "
             << mid.latency().p99_ms() << " ms; model p50 " << mid.model_latency().p50_ms() << " ms\n";
   const auto& last = statuses.back();
   CHECK(last.poses_published() == poses.size());
   CHECK(last.description() == "a person walks");
+}
+
+TEST_CASE("frames emitted while every sensor is silent are counted in the status", "[daemon][integration]") {
+  zmq::context_t ctx(1);
+  const std::string yaml = test::daemon_yaml(
+      "  status_period_s: 0.5\n"
+      "  wait_for_subscribers: 1\n"
+      "  wait_timeout_s: 5\n",
+      "stream:\n"
+      "  stale_after_s: 0.3\n"
+      "  calibration:\n"
+      "    window_s: 1.0\n"
+      "imu:\n"
+      "  - driver: sim\n"
+      "    options:\n"
+      "      locations: [H]\n"
+      "      rate_hz: 60\n"
+      "      speed: 1\n"
+      "      disconnect:\n"
+      "        - {location: H, at_s: 1.5, for_s: 1.0}\n");
+  DaemonThread d(DaemonThread::options(yaml), 3.5);
+  Subscriber sub(ctx, d.pub());
+  REQUIRE(d.wait_done(10.0));
+  CHECK(d.result().exit_code == 0);
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  sub.stop();
+  const auto statuses = sub.decoded<v1::Status>("status");
+  REQUIRE_FALSE(statuses.empty());
+  // The only sensor is silent for 1.0 s; after stale_after_s + max_latency_s (0.4 s) the wall clock drives the
+  // frame grid: about 18 frames, all counted. A replay would not have them (docs/DAEMON.md).
+  const uint64_t silent = test::error_count(statuses.back(), "resampler_silence_frames");
+  CHECK(silent >= 5);
+  CHECK(silent <= 40);
 }

@@ -261,6 +261,17 @@ TEST_CASE("two drivers claiming one location are refused at startup, naming both
                     Catch::Contains("imu[1]") && Catch::Contains("location H is already read by imu[0] (sim)"));
 }
 
+TEST_CASE("a bad driver option is refused at startup, naming the entry's key in the daemon config", "[daemon][integration]") {
+  const std::string yaml = test::daemon_yaml("",
+                                             "imu:\n"
+                                             "  - driver: sim\n"
+                                             "    options: {locations: [H], rate_hz: 60}\n"
+                                             "  - driver: sim\n"
+                                             "    options: {locations: [LW], rate_hz: 0}\n");
+  auto opt = DaemonThread::options(yaml);
+  CHECK_THROWS_WITH(runtime::Runtime(std::move(opt)), Catch::Contains("key 'imu[1].options.rate_hz' must be in [1, 2000]"));
+}
+
 TEST_CASE("a failing runtime thread stops the daemon in order: exit code 1, the recording closed with its footer",
           "[daemon][integration]") {
   const auto dir = test::daemon_temp_dir("daemon_thread_failure");

@@ -17,8 +17,12 @@ max_token_steps: 64             # sinusoidal table: 2 + 6 x 64 positions (a wind
 gumbel_tau: 1.0                 # hard Gumbel-softmax in training, straight-through into the frozen decoder
 loss: code                      # code: CE + lambda x MSE(normalised features); paper: CE + lambda x joint error (mm)
 lambda: 1.0                     # the released configs' recon_loss_weight (the paper's 0.001 goes with loss: paper)
+recon_latents: gumbel           # gumbel: the reconstruction terms decode the hard Gumbel codes; expected: the softmax mixture
+joint_loss_weight: 0.0          # x root-relative joint MSE (m^2) through the decoder; the paper has none
 train:
-  lr: 1.0e-4                    # Adam, constant
+  lr: 1.0e-4                    # Adam
+  lr_schedule: constant         # constant | cosine (to lr_min over the run)
+  lr_min: 0.0
   batch: 128
   epochs: 25                    # Nymeria: 25 epochs (ego4o-code.md §2)
   steps: 0                      # > 0 overrides epochs

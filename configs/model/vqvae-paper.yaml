@@ -13,7 +13,9 @@ latent_window_norm: true        # unit Frobenius norm per part latent over the d
 ema_decay: 0.99                 # codebook EMA
 commit_beta: 1.0                # the code's weight on the summed commitment losses
 train:
-  lr: 1.0e-4                    # Adam, constant (seed §6.1.2)
+  lr: 1.0e-4                    # Adam (seed §6.1.2)
+  lr_schedule: constant         # constant | cosine (to lr_min over the run)
+  lr_min: 0.0
   batch: 128
   steps: 28000                  # ~30 epochs of Nymeria at batch 128 (ego4o-code.md §1 estimate)
   joint_loss_weight: 0.0        # the code trains on feature MSE only

@@ -72,12 +72,14 @@ Runtime::Runtime(RuntimeOptions opt)
   spdlog::info("estimator: {} ({})", estimator_->name(), cfg_.model.kind == "capture" ? cfg_.model.dir : "no model");
 
   sink_ = std::make_unique<IngestSink>(static_cast<size_t>(cfg_.stream.ring_capacity), lossless_);
-  for (const auto& e : cfg_.imu) {
-    drivers::DriverOptions o{e.options, cfg_.source_file, e.line, nullptr};
+  for (size_t k = 0; k < cfg_.imu.size(); ++k) {
+    const auto& e = cfg_.imu[k];
+    drivers::DriverOptions o{e.options, cfg_.source_file, e.line, nullptr, fmt::format("imu[{}].options", k)};
     imu_sources_.push_back(drivers::make_imu_source(e.driver, o));
   }
-  for (const auto& e : cfg_.camera) {
-    drivers::DriverOptions o{e.options, cfg_.source_file, e.line, nullptr};
+  for (size_t k = 0; k < cfg_.camera.size(); ++k) {
+    const auto& e = cfg_.camera[k];
+    drivers::DriverOptions o{e.options, cfg_.source_file, e.line, nullptr, fmt::format("camera[{}].options", k)};
     camera_sources_.push_back(drivers::make_camera_source(e.driver, o));
   }
   for (auto& s : opt_.extra_sources) imu_sources_.push_back(std::move(s));
@@ -522,6 +524,7 @@ void Runtime::handle_batch(std::vector<IngestItem>& batch, bool last) {
 void Runtime::update_board() {
   const auto& rs = resampler_.stats();
   work_.frames_skipped = rs.frames_skipped;
+  work_.frames_on_silence = rs.frames_on_silence;
   work_.frames_discarded = tokenizer_.stats().frames_discarded;
   work_.late = 0;
   for (int i = 0; i < core::kNumImuLocations; ++i) {
@@ -722,6 +725,7 @@ v1::Status Runtime::build_status(bool close_period) {
   for (const auto& c : ing.imu) ring += c.dropped;
   add_error(st, "ring_drop", ring);
   add_error(st, "resampler_skipped_frames", b.frames_skipped);
+  add_error(st, "resampler_silence_frames", b.frames_on_silence);
   add_error(st, "tokenizer_discarded_frames", b.frames_discarded);
   add_error(st, "late_samples", b.late);
   add_error(st, "invalid_sample", ing.invalid);
