@@ -12,7 +12,8 @@ using test::Subscriber;
 
 namespace {
 
-std::string live_yaml() {
+// One sim wearer in real time, status twice a second; `sim_options` are extra lines of the sim's options block.
+std::string live_yaml(const std::string& sim_options) {
   return test::daemon_yaml(
       "  status_period_s: 0.5\n"
       "  wait_for_subscribers: 1\n"
@@ -25,9 +26,8 @@ std::string live_yaml() {
       "  - driver: sim\n"
       "    options:\n"
       "      rate_hz: 60\n"
-      "      speed: 1\n"
-      "      disconnect:\n"
-      "        - {location: LW, at_s: 2.0, for_s: 1.0}\n");
+      "      speed: 1\n" +
+          sim_options);
 }
 
 bool has_event(const std::vector<v1::Event>& ev, v1::EventKind k, v1::ImuLocation loc = v1::IMU_LOCATION_UNSPECIFIED) {
@@ -43,7 +43,9 @@ TEST_CASE("a live daemon publishes poses at the model rate, survives a lost sens
           "[daemon][integration]") {
   zmq::context_t ctx(1);
   const double run_s = 5.0;
-  DaemonThread d(DaemonThread::options(live_yaml()), run_s);
+  DaemonThread d(DaemonThread::options(live_yaml("      disconnect:\n"
+                                                 "        - {location: LW, at_s: 2.0, for_s: 1.0}\n")),
+                 run_s);
   Subscriber sub(ctx, d.pub());
   test::ControlClient ctl(ctx, d.ctl());
 
@@ -192,20 +194,8 @@ TEST_CASE("a live daemon publishes poses at the model rate, survives a lost sens
 
 TEST_CASE("frames emitted while every sensor is silent are counted in the status", "[daemon][integration]") {
   zmq::context_t ctx(1);
-  const std::string yaml = test::daemon_yaml(
-      "  status_period_s: 0.5\n"
-      "  wait_for_subscribers: 1\n"
-      "  wait_timeout_s: 5\n",
-      "stream:\n"
-      "  stale_after_s: 0.3\n"
-      "  calibration:\n"
-      "    window_s: 1.0\n"
-      "imu:\n"
-      "  - driver: sim\n"
-      "    options:\n"
+  const std::string yaml = live_yaml(
       "      locations: [H]\n"
-      "      rate_hz: 60\n"
-      "      speed: 1\n"
       "      disconnect:\n"
       "        - {location: H, at_s: 1.5, for_s: 1.0}\n");
   DaemonThread d(DaemonThread::options(yaml), 3.5);
