@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 
 #include "pipeline/capture/capture_eval.h"
 #include "pipeline/capture/capture_model.h"
@@ -136,9 +137,11 @@ TEST_CASE("the example scorer (numpy) reproduces the C++ metrics from a joint du
   const auto rep = evaluate_capture(rippled, mean, stdv, 4, ds.val, 30.0, opt);
   REQUIRE(rep.setups.size() == 2);
 
+  std::ofstream(dir / "windows.json") << R"({"subject": ["a", "b", "a", "b", "a"]})";
   const std::string cmd = "/usr/bin/python3 examples/python/score_dump.py " + (dir / "H.json").string() + " " +
-                          (dir / "all.json").string() + " --json " + (dir / "scores.json").string() + " >" +
-                          (dir / "py.out").string() + " 2>" + (dir / "py.err").string();
+                          (dir / "all.json").string() + " --json " + (dir / "scores.json").string() + " --windows " +
+                          (dir / "windows.json").string() + " >" + (dir / "py.out").string() + " 2>" +
+                          (dir / "py.err").string();
   const int rc = std::system(cmd.c_str());
   INFO("python stderr: " << test::read_text(dir / "py.err"));
   REQUIRE(rc == 0);
@@ -153,6 +156,13 @@ TEST_CASE("the example scorer (numpy) reproduces the C++ metrics from a joint du
     CHECK(p.at("global_mpjpe_mm").get<double>() == Approx(s.global_mpjpe_mm).epsilon(1e-4));
     CHECK(p.at("jitter_km_s3").get<double>() == Approx(s.jitter_km_s3).epsilon(1e-4));
     CHECK(p.at("gt_jitter_km_s3").get<double>() == Approx(s.gt_jitter_km_s3).epsilon(1e-4));
+    // Per subject: windows of equal length, so the window-weighted mean of the subjects is the whole.
+    const auto& a = p.at("per_subject").at("a");
+    const auto& b = p.at("per_subject").at("b");
+    CHECK(a.at("windows").get<int>() == 3);
+    CHECK(b.at("windows").get<int>() == 2);
+    CHECK((3 * a.at("mpjpe_mm").get<double>() + 2 * b.at("mpjpe_mm").get<double>()) / 5 ==
+          Approx(s.mpjpe_mm).epsilon(1e-4));
   }
 
   // A prediction turned about the vertical from frame 1 on (feature 0 of row 0 is half the yaw step): the

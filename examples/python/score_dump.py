@@ -2,6 +2,7 @@
 """Scores an `ego4o eval recon|capture --dump DIR` joint dump independently of the C++ metrics.
 
     /usr/bin/python3 examples/python/score_dump.py DIR/recon.json [DIR/H.json ...] [--json OUT]
+        [--windows DATASET/val/windows.json]
 
 Needs only numpy (Debian: python3-numpy). The metrics follow docs/RESULTS.md: MPJPE subtracts joint 0 per frame
 from both skeletons (no rotation alignment) and averages the L2 error over the 22 joints and all frames pooled
@@ -11,7 +12,8 @@ the dump's own frame rate. The dump format is in docs/TRAINING.md ("Joint dumps"
 
 It also reports a diagnostic the C++ evaluation does not: the MPJPE after the best rotation of each predicted
 frame about the vertical axis through the root (yaw_aligned_mpjpe_mm). The gap between it and the MPJPE is
-what a wrong heading costs, the one rotation the paper's MPJPE does not align.
+what a wrong heading costs, the one rotation the paper's MPJPE does not align. With --windows (the split's
+windows.json from the dataset the dump was evaluated on) it also scores each subject on its own.
 """
 import argparse
 import json
@@ -50,6 +52,7 @@ def umeyama_align(src, dst):
 
 
 def score(header, data):
+    """The metrics of one dump, or of any subset of its windows (data [n, 2, T, J, 3])."""
     gt, pred = data[:, 0], data[:, 1]  # [N, T, J, 3]
     rel_err = np.linalg.norm((pred - pred[:, :, :1]) - (gt - gt[:, :, :1]), axis=-1)  # [N, T, J]
     frames = gt.shape[0] * gt.shape[1]
@@ -84,25 +87,50 @@ def score(header, data):
     }
 
 
+def subjects_of(windows_path, header):
+    """The subject of each window of a dump, from the split's windows.json and the dump's window_ids."""
+    with open(windows_path) as f:
+        subjects = json.load(f).get("subject")
+    if not isinstance(subjects, list):
+        raise ValueError(f"{windows_path}: not a split's windows.json (it has no 'subject' list)")
+    ids = header["window_ids"]
+    if any(not 0 <= i < len(subjects) for i in ids):
+        raise ValueError(f"{windows_path}: has {len(subjects)} windows, the dump refers to window {max(ids)}")
+    return [subjects[i] for i in ids]
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("headers", nargs="+", help="dump headers (<name>.json) written by --dump")
     ap.add_argument("--json", help="write the scores to this file, keyed by dump name")
+    ap.add_argument("--windows", help="the split's windows.json: add per-subject scores")
     args = ap.parse_args()
     out = {}
     for path in args.headers:
         try:
             header, data = read_dump(path)
+            subjects = subjects_of(args.windows, header) if args.windows else None
         except (OSError, ValueError, KeyError, json.JSONDecodeError) as e:
             print(f"score_dump: {e}", file=sys.stderr)
             return 1
         out[header["name"]] = s = score(header, data)
-        print(f"{header['name']:<16} {s['windows']:4d} windows  MPJPE {s['mpjpe_mm']:7.2f} mm  "
-              f"PA {s['pa_mpjpe_mm']:7.2f} mm  yaw-aligned {s['yaw_aligned_mpjpe_mm']:7.2f} mm  global {s['global_mpjpe_mm']:7.2f} mm  jitter {s['jitter_km_s3']:.3f} km/s3")
+        print_line(header["name"], s)
+        if subjects:
+            s["per_subject"] = {}
+            for name in sorted(set(subjects)):
+                rows = [i for i, x in enumerate(subjects) if x == name]
+                s["per_subject"][name] = sub = score(header, data[rows])
+                print_line("  " + name, sub)
     if args.json:
         with open(args.json, "w") as f:
             json.dump(out, f, indent=2)
     return 0
+
+
+def print_line(name, s):
+    print(f"{name:<16} {s['windows']:4d} windows  MPJPE {s['mpjpe_mm']:7.2f} mm  PA {s['pa_mpjpe_mm']:7.2f} mm  "
+          f"yaw-aligned {s['yaw_aligned_mpjpe_mm']:7.2f} mm  global {s['global_mpjpe_mm']:7.2f} mm  "
+          f"jitter {s['jitter_km_s3']:.3f} km/s3")
 
 
 if __name__ == "__main__":
