@@ -1,6 +1,8 @@
 // Loading and validating the daemon configuration.
 #include "daemon/daemon_config.h"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <fstream>
 #include <sstream>
@@ -31,7 +33,7 @@ DaemonConfig parse(core::ConfigReader r) {
   c.source_file = r.file();
   r.get("log_level", c.log_level);
   r.check(std::find(kLogLevels.begin(), kLogLevels.end(), c.log_level) != kLogLevels.end(), "log_level",
-          "must be one of trace, debug, info, warn, error, off");
+          fmt::format("must be one of {}", fmt::join(kLogLevels, ", ")));
   r.get("description", c.description);
   r.check(c.description.size() <= 4096, "description", "must be at most 4096 bytes (as set_description over the control socket)");
 

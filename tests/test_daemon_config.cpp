@@ -135,6 +135,8 @@ TEST_CASE("runtime keys are validated with file, line and key", "[daemon][config
   CHECK_THAT(err("stream:\n  ring_capacity: 2000000\n"), Catch::Contains("stream.ring_capacity"));
   CHECK_THAT(err("record:\n  flush_interval_s: .nan\n"), Catch::Contains("record.flush_interval_s"));
   CHECK_THAT(err("description: " + std::string(5000, 'a') + "\n"), Catch::Contains("t.yaml:1") && Catch::Contains("description"));
+  CHECK_THAT(err("log_level: INFO\n"), Catch::Contains("t.yaml:1") && Catch::Contains("log_level") &&
+                                          Catch::Contains("must be one of trace, debug, info, warn, error, off"));
   CHECK(err("publish:\n  nodrop: true\n  wait_for_subscribers: 2\n") == "no error");
 }
 

@@ -34,6 +34,15 @@ FeaturePredictor oracle(const dataset::Split& s, float lift_m = 0.f) {
   };
 }
 
+// Runs examples/python/score_dump.py with `args`, its output in dir/py.out and dir/py.err; returns its exit code
+// (-1 when it did not exit).
+int run_scorer(const fs::path& dir, const std::string& args) {
+  const std::string cmd = "/usr/bin/python3 examples/python/score_dump.py " + args + " >" + (dir / "py.out").string() +
+                          " 2>" + (dir / "py.err").string();
+  const int status = std::system(cmd.c_str());
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
 }  // namespace
 
 TEST_CASE("evaluation of a prediction equal to the ground truth gives 0 mm", "[eval]") {
@@ -138,11 +147,8 @@ TEST_CASE("the example scorer (numpy) reproduces the C++ metrics from a joint du
   REQUIRE(rep.setups.size() == 2);
 
   std::ofstream(dir / "windows.json") << R"({"subject": ["a", "b", "a", "b", "a"]})";
-  const std::string cmd = "/usr/bin/python3 examples/python/score_dump.py " + (dir / "H.json").string() + " " +
-                          (dir / "all.json").string() + " --json " + (dir / "scores.json").string() + " --windows " +
-                          (dir / "windows.json").string() + " >" + (dir / "py.out").string() + " 2>" +
-                          (dir / "py.err").string();
-  const int rc = std::system(cmd.c_str());
+  const int rc = run_scorer(dir, (dir / "H.json").string() + " " + (dir / "all.json").string() + " --json " +
+                                     (dir / "scores.json").string() + " --windows " + (dir / "windows.json").string());
   INFO("python stderr: " << test::read_text(dir / "py.err"));
   REQUIRE(rc == 0);
   const auto scores = nlohmann::json::parse(test::read_text(dir / "scores.json"));
@@ -177,10 +183,8 @@ TEST_CASE("the example scorer (numpy) reproduces the C++ metrics from a joint du
   one.setups = parse_setups("H");
   one.dump_dir = turned_dir.string();
   const auto tr = evaluate_capture(turned, mean, stdv, 4, ds.val, 30.0, one);
-  const std::string turned_cmd = "/usr/bin/python3 examples/python/score_dump.py " + (turned_dir / "H.json").string() +
-                                 " --json " + (turned_dir / "scores.json").string() + " >" +
-                                 (turned_dir / "py.out").string() + " 2>" + (turned_dir / "py.err").string();
-  REQUIRE(std::system(turned_cmd.c_str()) == 0);
+  REQUIRE(run_scorer(turned_dir, (turned_dir / "H.json").string() + " --json " + (turned_dir / "scores.json").string()) ==
+          0);
   const auto ts = nlohmann::json::parse(test::read_text(turned_dir / "scores.json")).at("H");
   CHECK(tr.setups[0].mpjpe_mm > 10.0);
   CHECK(ts.at("mpjpe_mm").get<double>() == Approx(tr.setups[0].mpjpe_mm).epsilon(1e-4));
@@ -189,11 +193,7 @@ TEST_CASE("the example scorer (numpy) reproduces the C++ metrics from a joint du
 
   // A data file shorter than its header says is refused by name, with exit code 1.
   fs::resize_file(dir / "H.f32", fs::file_size(dir / "H.f32") - 4);
-  const std::string bad = "/usr/bin/python3 examples/python/score_dump.py " + (dir / "H.json").string() + " >" +
-                          (dir / "py.out").string() + " 2>" + (dir / "py.err").string();
-  const int bad_rc = std::system(bad.c_str());
-  CHECK(WIFEXITED(bad_rc));
-  CHECK(WEXITSTATUS(bad_rc) == 1);
+  CHECK(run_scorer(dir, (dir / "H.json").string()) == 1);
   CHECK_THAT(test::read_text(dir / "py.err"), Catch::Contains("H.f32") && Catch::Contains("the header says"));
 }
 
