@@ -216,8 +216,9 @@ json val_json(const CaptureValMetrics& v, bool encoder) {
 // history filled; the caller writes the model. With a weight average the module ends holding it, and res.val
 // is its validation.
 void run_loop(const CaptureTrainSettings& tc, TrainHooks& hooks, const std::vector<SplitTensors>& pools,
-              const CaptureTrainOptions& opt, spdlog::logger& log, bool resuming, CaptureTrainResult& res,
-              int64_t& epoch_steps_out) {
+              const CaptureTrainOptions& opt, const RunDir& run, CaptureTrainResult& res, int64_t& epoch_steps_out) {
+  spdlog::logger& log = *run.log;
+  const Checkpoint& ckpt = run.ckpt;
   std::vector<int64_t> pool_windows, pool_frames;
   int64_t n_train = 0;
   for (const auto& p : pools) {
@@ -245,9 +246,8 @@ void run_loop(const CaptureTrainSettings& tc, TrainHooks& hooks, const std::vect
   std::optional<model::WeightEma> ema;
   if (tc.weight_ema > 0) ema.emplace(*hooks.module, tc.weight_ema, tc.weight_ema_start);
   model::WeightEma* ema_ptr = ema ? &*ema : nullptr;
-  Checkpoint ckpt{{fs::path(opt.out_dir) / "checkpoint"}};
   int step = 0;
-  if (resuming) {
+  if (run.resuming) {
     step = ckpt.load(*hooks.module, adam, sampler, setups, hooks, ema_ptr);
     log.info("resumed from {} at step {}", ckpt.dir().string(), step);
     if (ema && step >= tc.weight_ema_start && !ema->has_average()) {
@@ -475,7 +475,6 @@ CaptureTrainResult train_encoder(const EncoderConfig& cfg, const model::LoadedVq
   const auto& tc = cfg.train;
   const RunDir run = open_run_dir(opt);
   const Checkpoint& ckpt = run.ckpt;
-  const bool resuming = run.resuming;
   const auto& log = run.log;
 
   torch::set_num_threads(tc.threads);
@@ -601,7 +600,7 @@ CaptureTrainResult train_encoder(const EncoderConfig& cfg, const model::LoadedVq
 
   CaptureTrainResult res;
   int64_t epoch_steps = 1;
-  run_loop(tc, hooks, pools, opt, *log, resuming, res, epoch_steps);
+  run_loop(tc, hooks, pools, opt, run, res, epoch_steps);
   enc->eval();
   if (!res.finished) {
     auto m = std::make_shared<CaptureModel>();
@@ -635,7 +634,6 @@ CaptureTrainResult train_baseline(const BaselineConfig& cfg, const dataset::Data
   const auto& tc = cfg.train;
   const RunDir run = open_run_dir(opt);
   const Checkpoint& ckpt = run.ckpt;
-  const bool resuming = run.resuming;
   const auto& log = run.log;
 
   torch::set_num_threads(tc.threads);
@@ -703,7 +701,7 @@ CaptureTrainResult train_baseline(const BaselineConfig& cfg, const dataset::Data
 
   CaptureTrainResult res;
   int64_t epoch_steps = 1;
-  run_loop(tc, hooks, pools, opt, *log, resuming, res, epoch_steps);
+  run_loop(tc, hooks, pools, opt, run, res, epoch_steps);
   net->eval();
   if (!res.finished) {
     auto m = std::make_shared<CaptureModel>();
