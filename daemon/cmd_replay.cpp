@@ -91,7 +91,6 @@ void add_replay_command(CLI::App& app, int& rc) {
     opt.config.record.path = a->record;
     if (!a->pub.empty()) opt.config.publish.pub_endpoint = a->pub;
     if (!a->control.empty()) opt.config.publish.control_endpoint = a->control;
-    opt.live_clock = false;  // recorded stamps: publish_t_ns - t_ns is not a latency
     opt.estimators = daemon_estimators();
     rc = runtime::run_daemon(std::move(opt), a->for_s > 0 ? std::optional<double>(a->for_s) : std::nullopt);
   });

@@ -88,6 +88,8 @@ class Clock {
   virtual int64_t now_ns() const = 0;
   // Waits until now_ns() >= t_ns or stop is requested. Returns false when stopped first.
   virtual bool sleep_until(int64_t t_ns, std::stop_token stop) = 0;
+  // now_ns() is this machine's steady clock (core::now_ns()), not a time line of the source's own.
+  virtual bool is_host_clock() const { return false; }
 };
 
 // core::now_ns() (std::chrono::steady_clock); sleeps are interruptible by the stop token.
@@ -95,6 +97,7 @@ class SteadyClock final : public Clock {
  public:
   int64_t now_ns() const override;
   bool sleep_until(int64_t t_ns, std::stop_token stop) override;
+  bool is_host_clock() const override { return true; }
 };
 
 // As fast as possible: sleep_until(t) returns at once and moves the time to max(now, t).
@@ -167,6 +170,10 @@ class ImuSource {
   virtual void stop() = 0;
   virtual bool finished() const = 0;  // the reader thread has ended by itself (kEndOfStream sent)
   virtual DriverStats stats() const = 0;
+  // Its host_t_ns stamps are this machine's steady clock at about the time each sample is pushed (a device, a
+  // simulation paced at speed 1). False for recorded or virtual stamps and for a pace faster or slower than
+  // real time: the daemon then measures no sample-to-publish latency and ages sensors on the data's clock.
+  virtual bool live_stamps() const { return true; }
 };
 
 class CameraSource {

@@ -12,8 +12,9 @@ using test::Subscriber;
 
 namespace {
 
-// One sim wearer in real time, status twice a second; `sim_options` are extra lines of the sim's options block.
-std::string live_yaml(const std::string& sim_options) {
+// One sim wearer (in real time unless `speed` says otherwise), status twice a second; `sim_options` are extra
+// lines of the sim's options block.
+std::string live_yaml(const std::string& sim_options, const std::string& speed = "1") {
   return test::daemon_yaml(
       "  status_period_s: 0.5\n"
       "  wait_for_subscribers: 1\n"
@@ -26,8 +27,8 @@ std::string live_yaml(const std::string& sim_options) {
       "  - driver: sim\n"
       "    options:\n"
       "      rate_hz: 60\n"
-      "      speed: 1\n" +
-          sim_options);
+      "      speed: " +
+          speed + "\n" + sim_options);
 }
 
 bool has_event(const std::vector<v1::Event>& ev, v1::EventKind k, v1::ImuLocation loc = v1::IMU_LOCATION_UNSPECIFIED) {
@@ -211,4 +212,29 @@ TEST_CASE("frames emitted while every sensor is silent are counted in the status
   const uint64_t silent = test::error_count(statuses.back(), "resampler_silence_frames");
   CHECK(silent >= 5);
   CHECK(silent <= 40);
+}
+
+TEST_CASE("a sim paced faster than real time reports no latency and ages its sensors on the data's clock",
+          "[daemon][integration]") {
+  // At speed 4 the stamps run ahead of the wall clock (4 s of motion a second), so publish_t_ns - t_ns would be a
+  // negative "latency" and every sensor's age negative.
+  zmq::context_t ctx(1);
+  DaemonThread d(DaemonThread::options(live_yaml("      duration_s: 6\n", "4")), std::nullopt);
+  Subscriber sub(ctx, d.pub());
+  REQUIRE(d.wait_done(10.0));
+  CHECK(d.result().exit_code == 0);
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  sub.stop();
+  const auto statuses = sub.decoded<v1::Status>("status");
+  REQUIRE(statuses.size() >= 2);
+  CHECK(statuses.back().poses_published() > 100);  // 6 s of motion at 30 poses/s, in about 1.5 s
+  for (const auto& st : statuses) {
+    CHECK(st.latency().count() == 0);
+    CHECK(st.model_latency().count() > 0);
+    for (const auto& s : st.sensors()) {
+      INFO(v1::ImuLocation_Name(s.location()));
+      CHECK(s.last_sample_age_ms() >= 0.0f);
+      CHECK(s.last_sample_age_ms() < 1000.0f);
+    }
+  }
 }

@@ -153,9 +153,12 @@ TEST_CASE("replaying a live run's recording reproduces its poses bit for bit", "
     CHECK(imu > 4 * 60 * 4);
   }
 
-  // Replay as fast as possible through the same pipeline.
-  const Run replay = run_daemon(ctx, replay_yaml(rec), false, std::nullopt);
+  // Replay as fast as possible through the same pipeline. live_clock stays on, as `ego4o replay` leaves it: the
+  // replay source's recorded stamps turn the latency off by themselves (ImuSource::live_stamps).
+  const Run replay = run_daemon(ctx, replay_yaml(rec), true, std::nullopt);
   CHECK(replay.result.exit_code == 0);
+  REQUIRE_FALSE(replay.statuses.empty());
+  for (const auto& st : replay.statuses) CHECK(st.latency().count() == 0);
   CHECK_THAT(replay.result.reason, Catch::Contains("finished"));
   std::cout << "replay: live " << live.poses.size() << " poses, replay " << replay.poses.size() << " poses\n";
   CHECK(replay.poses.size() == live.poses.size());

@@ -414,3 +414,18 @@ TEST_CASE("the builtin motions are SMPL-22 with the T-pose at identity") {
   const auto tw = sim::make_builtin_motion("tpose-then-walk", 60.0);
   for (int j = 0; j < core::kBodyJoints; ++j) CHECK(tw.motion.rot(60, j).isIdentity(1e-12));
 }
+
+TEST_CASE("sim stamps are live only in real time on a steady clock") {
+  sim::SimConfig c = quiet(60, 1);
+  c.speed = 1;
+  CHECK(sim::make_sim_source(c)->live_stamps());
+  VirtualClock virtual_clock(0);
+  CHECK_FALSE(sim::make_sim_source(c, &virtual_clock)->live_stamps());
+  SteadyClock steady;
+  CHECK(sim::make_sim_source(c, &steady)->live_stamps());
+  for (double speed : {0.0, 0.5, 4.0}) {
+    c.speed = speed;
+    INFO("speed " << speed);
+    CHECK_FALSE(sim::make_sim_source(c)->live_stamps());
+  }
+}

@@ -84,6 +84,16 @@ Runtime::Runtime(RuntimeOptions opt)
   }
   for (auto& s : opt_.extra_sources) imu_sources_.push_back(std::move(s));
   opt_.extra_sources.clear();
+  live_clock_ = opt_.live_clock;
+  for (const auto& s : imu_sources_) {
+    if (live_clock_ && !s->live_stamps()) {
+      // A sim at speed 4 stamps 4 s of motion per second: now - t_ns would read as a negative latency.
+      spdlog::info("{}: its stamps are not this machine's clock now (recorded, virtual or paced off real time); "
+                   "sample-to-publish latency is not measured",
+                   s->name());
+      live_clock_ = false;
+    }
+  }
   // One source per location: two interleaved into one ring would read as one sensor jumping between two.
   std::array<int, core::kNumImuLocations> owner;
   owner.fill(-1);
@@ -113,7 +123,7 @@ Runtime::Runtime(RuntimeOptions opt)
   po.queue_capacity = static_cast<size_t>(cfg_.publish.queue_capacity);
   po.lossless = lossless_;
   po.status_period_s = cfg_.publish.status_period_s;
-  po.record_latency = opt_.live_clock;
+  po.record_latency = live_clock_;
   try {
     publisher_ = std::make_unique<Publisher>(*ctx_, po, [this](bool close) { return build_status(close); });
   } catch (const zmq::error_t& e) {
@@ -668,7 +678,7 @@ v1::Status Runtime::build_status(bool close_period) {
   st.set_daemon_version(kVersion);
   st.set_uptime_s(core::ns_to_s(now - started_t_ns_));
   st.set_frame_rate_hz(static_cast<float>(cfg_.stream.model_rate_hz));
-  const int64_t age_ref = opt_.live_clock ? now : b.data_t_ns;
+  const int64_t age_ref = live_clock_ ? now : b.data_t_ns;
   for (int i = 0; i < core::kNumImuLocations; ++i) {
     const auto& sb = b.sensors[i];
     if (!sb.seen && sb.driver.empty()) continue;

@@ -44,9 +44,10 @@ struct RuntimeOptions {
   std::vector<std::unique_ptr<drivers::ImuSource>> extra_sources;
   // Stop by itself once every source has finished (a finite sim run, the end of a recording).
   bool stop_when_sources_finish = true;
-  // Sample stamps are on this machine's steady clock now (live drivers, sim at speed > 0), so
+  // Sample stamps are on this machine's steady clock now (live drivers, sim at speed 1), so
   // publish_t_ns - t_ns is a latency. False for replays (recorded stamps) and virtual clocks:
-  // the sample->publish latency is then not recorded (Status.latency.count = 0).
+  // the sample->publish latency is then not recorded (Status.latency.count = 0). The runtime also
+  // turns it off by itself when a source says its stamps are not live (ImuSource::live_stamps).
   bool live_clock = true;
 };
 
@@ -153,6 +154,7 @@ class Runtime final : private ControlHandler {
   RuntimeOptions opt_;
   const daemon::DaemonConfig& cfg_;
   bool lossless_;
+  bool live_clock_ = false;  // opt_.live_clock and every IMU source's live_stamps(), set once the sources exist
   int64_t started_t_ns_;
 
   std::unique_ptr<zmq::context_t> ctx_;

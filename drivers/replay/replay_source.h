@@ -49,6 +49,7 @@ class ReplaySource final : public ImuSource {
   void stop() override;
   bool finished() const override { return finished_.load(std::memory_order_acquire); }
   DriverStats stats() const override { return stats_.snapshot(); }
+  bool live_stamps() const override { return false; }  // the recorded stamps
 
   // The reader's report of the last finished pass (all zero before one ends).
   replay::ReadReport report() const;

@@ -47,6 +47,7 @@ class SimSource final : public ImuSource {
 
   bool finished() const override { return finished_.load(std::memory_order_acquire); }
   DriverStats stats() const override { return stats_.snapshot(); }
+  bool live_stamps() const override { return cfg_.speed == 1.0 && clock_->is_host_clock(); }
 
  private:
   void run(std::stop_token stop, SampleSink& sink) {
