@@ -10,6 +10,7 @@
 #include <random>
 
 #include "drivers/replay/recording.h"
+#include "pipeline/core/clock.h"
 #include "pipeline/stream/estimator.h"
 #include "tests/test_daemon_support.h"
 
@@ -70,6 +71,54 @@ class FailingEstimator final : public stream::PoseEstimator {
 std::unique_ptr<stream::PoseEstimator> make_failing(const stream::EstimatorSpec&) {
   return std::make_unique<FailingEstimator>();
 }
+
+// The head sensor at 60 Hz on this machine's clock for 2.5 s, as a device would stamp it, except that sample 30
+// (0.5 s in) is stamped an hour ahead: a driver bug or a corrupt device clock.
+class FutureStampSource final : public drivers::ImuSource {
+ public:
+  static constexpr int kSamples = 150;
+  static constexpr int kBad = 30;
+
+  ~FutureStampSource() override { stop(); }
+  std::string name() const override { return "future-stamp"; }
+  std::vector<drivers::ImuSensorInfo> sensors() const override { return {{core::ImuLocation::H, 7, 60.0}}; }
+  void start(drivers::SampleSink& sink) override {
+    thread_ = std::jthread([this, &sink](std::stop_token stop) {
+      for (int k = 0; k < kSamples && !stop.stop_requested(); ++k) {
+        stream::ImuSample s;
+        s.location = core::ImuLocation::H;
+        s.sensor_id = 7;
+        s.seq = static_cast<uint64_t>(k);
+        s.host_t_ns = core::now_ns() + (k == kBad ? 3600 * core::kNsPerSecond : 0);
+        s.device_t_ns = s.host_t_ns;
+        s.acc_mps2 = stream::Vec3(0, 0, 9.81);
+        s.q_world_sensor = core::Quat::Identity();
+        sink.push_imu(s);
+        pushed_.fetch_add(1);
+        std::this_thread::sleep_for(std::chrono::microseconds(16'667));
+      }
+      drivers::DriverEvent e;
+      e.type = drivers::DriverEventType::kEndOfStream;
+      e.source = name();
+      e.host_t_ns = core::now_ns();
+      sink.push_event(e);
+      finished_ = true;
+    });
+  }
+  void stop() override {
+    if (thread_.joinable()) {
+      thread_.request_stop();
+      thread_.join();
+    }
+  }
+  bool finished() const override { return finished_; }
+  drivers::DriverStats stats() const override { return {pushed_.load(), 0, 0, 0, 0}; }
+
+ private:
+  std::atomic<uint64_t> pushed_{0};
+  std::atomic<bool> finished_{false};
+  std::jthread thread_;  // last: joined before the members it uses go
+};
 
 v1::Reply parse_reply(const zmq::message_t& m) {
   v1::Reply r;
@@ -289,4 +338,28 @@ TEST_CASE("a failing runtime thread stops the daemon in order: exit code 1, the 
   while (auto x = r.next()) samples += std::holds_alternative<stream::ImuSample>(*x);
   CHECK(r.report().clean_end);
   CHECK(samples >= 5 * 4 * 5);  // at least the five steps' samples of five sensors were kept
+}
+
+TEST_CASE("a sample stamped far in the future is refused and counted, and the poses go on", "[daemon][integration]") {
+  zmq::context_t ctx(1);
+  auto opt = DaemonThread::options(
+      test::daemon_yaml("  status_period_s: 0.5\n  wait_for_subscribers: 1\n  wait_timeout_s: 5\n", ""));
+  opt.extra_sources.push_back(std::make_unique<FutureStampSource>());
+  DaemonThread d(std::move(opt));
+  Subscriber sub(ctx, d.pub());
+  REQUIRE(d.wait_done(15.0));
+  const int64_t done_ns = core::now_ns();
+  CHECK(d.result().exit_code == 0);
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  sub.stop();
+  const auto statuses = sub.decoded<v1::Status>("status");
+  REQUIRE_FALSE(statuses.empty());
+  CHECK(test::error_count(statuses.back(), "future_sample") == 1);
+  // Accepted, the sample would move the frame clock an hour ahead: a burst of held frames stamped then, and
+  // every later sample late. Refused, the 2.5 s give about 75 frames, none of them ahead of the wall clock.
+  const auto poses = sub.decoded<v1::Pose>("pose");
+  CHECK(poses.size() >= 50);
+  const auto ahead = std::count_if(poses.begin(), poses.end(), [&](const v1::Pose& p) { return p.frame_t_ns() > done_ns; });
+  CHECK(ahead == 0);
+  CHECK(test::error_count(statuses.back(), "late_samples") == 0);
 }

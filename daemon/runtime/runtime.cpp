@@ -26,6 +26,12 @@ namespace {
 constexpr auto kPipelineWait =
     std::chrono::milliseconds(10);  // silence fallback and stale checks tick at least this often
 
+// A live-stamped sample this far ahead of the host clock is refused (Status error future_sample). The
+// resampler's frame clock is the newest stamp, so one sample stamped an hour ahead would make every later
+// sample late and stop the poses for that hour. Real stamps lag their arrival (core::DeviceClockMapper), and
+// the sim's stamp noise stays below half a sample period.
+constexpr int64_t kMaxFutureStampNs = core::kNsPerSecond;
+
 std::string loc_code(int i) { return std::string(core::kImuLocationCodes[i]); }
 
 std::string default_recording_name(const std::string& dir) {
@@ -490,9 +496,18 @@ void Runtime::handle_batch(std::vector<IngestItem>& batch, bool last) {
       return a.host_t_ns != b.host_t_ns ? a.host_t_ns < b.host_t_ns : a.order < b.order;
     });
   }
+  const int64_t now_ns = live_clock_ ? core::now_ns() : 0;
   for (auto& item : batch) {
     if (auto* s = std::get_if<stream::ImuSample>(&item.value)) {
       const int i = core::index_of(s->location);
+      if (live_clock_ && s->host_t_ns > now_ns + kMaxFutureStampNs) {
+        if (work_.future_samples++ == 0) {
+          spdlog::warn("{}: refused a sample stamped {:.3f} s ahead of this machine's clock; further ones are "
+                       "only counted (future_sample)",
+                       loc_code(i), core::ns_to_s(s->host_t_ns - now_ns));
+        }
+        continue;
+      }
       auto& sb = work_.sensors[i];
       if (last_seq_[i] && s->seq > *last_seq_[i] + 1) sb.seq_gaps += s->seq - *last_seq_[i] - 1;
       if (!last_seq_[i] || s->seq > *last_seq_[i]) last_seq_[i] = s->seq;
@@ -739,6 +754,7 @@ v1::Status Runtime::build_status(bool close_period) {
   add_error(st, "tokenizer_discarded_frames", b.frames_discarded);
   add_error(st, "late_samples", b.late);
   add_error(st, "invalid_sample", ing.invalid);
+  add_error(st, "future_sample", b.future_samples);
   uint64_t drv_drops = 0, drv_parse = 0;
   for (const auto& s : imu_sources_) {
     const auto d = s->stats();

@@ -115,6 +115,7 @@ class Runtime final : private ControlHandler {
     int64_t data_t_ns = 0;  // newest sample host time
     uint64_t frames = 0, steps = 0, frames_skipped = 0, frames_on_silence = 0, frames_discarded = 0, late = 0;
     uint64_t driver_errors = 0, end_of_streams = 0;
+    uint64_t future_samples = 0;        // live stamps too far ahead of the host clock: refused (runtime.cpp)
     uint64_t recorded_bad_records = 0;  // replayed text records that could not be applied
   };
 
