@@ -31,6 +31,18 @@ std::string live_yaml(const std::string& sim_options, const std::string& speed =
           speed + "\n" + sim_options);
 }
 
+// Runs a daemon on `yaml` for `for_s` (or until its sources finish) with one subscriber; returns its statuses.
+std::vector<v1::Status> run_statuses(const std::string& yaml, std::optional<double> for_s) {
+  zmq::context_t ctx(1);
+  DaemonThread d(DaemonThread::options(yaml), for_s);
+  Subscriber sub(ctx, d.pub());
+  REQUIRE(d.wait_done(10.0));
+  CHECK(d.result().exit_code == 0);
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  sub.stop();
+  return sub.decoded<v1::Status>("status");
+}
+
 bool has_event(const std::vector<v1::Event>& ev, v1::EventKind k, v1::ImuLocation loc = v1::IMU_LOCATION_UNSPECIFIED) {
   for (const auto& e : ev) {
     if (e.kind() == k && (loc == v1::IMU_LOCATION_UNSPECIFIED || e.location() == loc)) return true;
@@ -194,18 +206,10 @@ TEST_CASE("a live daemon publishes poses at the model rate, survives a lost sens
 }
 
 TEST_CASE("frames emitted while every sensor is silent are counted in the status", "[daemon][integration]") {
-  zmq::context_t ctx(1);
-  const std::string yaml = live_yaml(
-      "      locations: [H]\n"
-      "      disconnect:\n"
-      "        - {location: H, at_s: 1.5, for_s: 1.0}\n");
-  DaemonThread d(DaemonThread::options(yaml), 3.5);
-  Subscriber sub(ctx, d.pub());
-  REQUIRE(d.wait_done(10.0));
-  CHECK(d.result().exit_code == 0);
-  std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  sub.stop();
-  const auto statuses = sub.decoded<v1::Status>("status");
+  const auto statuses = run_statuses(live_yaml("      locations: [H]\n"
+                                               "      disconnect:\n"
+                                               "        - {location: H, at_s: 1.5, for_s: 1.0}\n"),
+                                     3.5);
   REQUIRE_FALSE(statuses.empty());
   // The only sensor is silent for 1.0 s; after stale_after_s + max_latency_s (0.4 s) the wall clock drives the
   // frame grid: about 18 frames, all counted. A replay would not have them (docs/DAEMON.md).
@@ -218,14 +222,7 @@ TEST_CASE("a sim paced faster than real time reports no latency and ages its sen
           "[daemon][integration]") {
   // At speed 4 the stamps run ahead of the wall clock (4 s of motion a second), so publish_t_ns - t_ns would be a
   // negative "latency" and every sensor's age negative.
-  zmq::context_t ctx(1);
-  DaemonThread d(DaemonThread::options(live_yaml("      duration_s: 6\n", "4")), std::nullopt);
-  Subscriber sub(ctx, d.pub());
-  REQUIRE(d.wait_done(10.0));
-  CHECK(d.result().exit_code == 0);
-  std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  sub.stop();
-  const auto statuses = sub.decoded<v1::Status>("status");
+  const auto statuses = run_statuses(live_yaml("      duration_s: 6\n", "4"), std::nullopt);
   REQUIRE(statuses.size() >= 2);
   CHECK(statuses.back().poses_published() > 100);  // 6 s of motion at 30 poses/s, in about 1.5 s
   for (const auto& st : statuses) {
