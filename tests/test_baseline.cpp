@@ -9,6 +9,7 @@
 #include "pipeline/capture/capture_model.h"
 #include "pipeline/capture/inputs.h"
 #include "pipeline/capture/train_capture.h"
+#include "pipeline/core/npy.h"
 #include "test_encoder_support.h"
 #include "test_support.h"
 
@@ -85,6 +86,10 @@ TEST_CASE("train_baseline writes a flat model directory that loads in one call",
   const auto active = mask_tensor({0x1f, 0x2, 0x9, 0x14});
   CHECK(torch::equal(predict_features(*res.model, imu, active), predict_features(*m, imu, active)));
   CHECK_THROWS_WITH(load_capture_model(test::temp_dir("baseline_empty").string()), Catch::Contains("model.json"));
+  std::vector<float> stdv(263, 1.0f);
+  stdv[100] = -1.0f;
+  core::write_npy_f32((fs::path(opt.out_dir) / "std.npy").string(), {263}, stdv);
+  CHECK_THROWS_WITH(load_capture_model(opt.out_dir), Catch::Contains("std.npy") && Catch::Contains("value 100"));
 }
 
 TEST_CASE("the baseline keeps and ships the same weight average as the encoder", "[baseline]") {

@@ -1,6 +1,8 @@
 // Dataset building without the shared data: discovery, splits, mirroring, windows, alignment, loading.
 #include <catch2/catch.hpp>
 #include <fstream>
+#include <functional>
+#include <nlohmann/json.hpp>
 
 #include "pipeline/core/skeleton.h"
 #include "pipeline/dataset/builder.h"
@@ -215,6 +217,30 @@ TEST_CASE("a dataset builds, loads and passes inspection", "[dataset]") {
   CHECK(report["problems"].empty());
   CHECK(report["splits"]["train"]["windows"] == 20);
   CHECK(dataset::format_inspection(report).find("no problems") != std::string::npos);
+
+  // Corrupt copies are refused, naming the file and the field, before anything indexes with a bad id.
+  using nlohmann::json;
+  const auto bad = test::temp_dir("build_bad");
+  auto load_edited = [&](const std::string& file, const std::function<void(json&)>& edit) {
+    std::filesystem::remove_all(bad);
+    std::filesystem::copy(out, bad, std::filesystem::copy_options::recursive);
+    json j = json::parse(test::read_text(bad / file));
+    edit(j);
+    std::ofstream(bad / file) << j.dump();
+    dataset::load_dataset(bad.string(), false);
+  };
+  CHECK_THROWS_WITH(load_edited("manifest.json", [](json& m) { m["clips"][0]["description"] = 100000; }),
+                    Catch::Contains("manifest.json") && Catch::Contains("clips[0].description = 100000"));
+  CHECK_THROWS_WITH(load_edited("manifest.json", [](json& m) { m["stats"]["std"][5] = 0.0; }),
+                    Catch::Contains("manifest.json") && Catch::Contains("stats value 5"));
+  CHECK_THROWS_WITH(load_edited("val/windows.json", [](json& w) { w["clip"][0] = 99; }),
+                    Catch::Contains("windows.json") && Catch::Contains("clip[0] = 99"));
+  CHECK_THROWS_WITH(load_edited("train/windows.json", [](json& w) { w["start"].erase(0); }),
+                    Catch::Contains("windows.json") && Catch::Contains("an array holds 19 entries"));
+  CHECK_THROWS_WITH(load_edited("train/windows.json", [](json& w) { w["subject"] = 3; }),
+                    Catch::Contains("train/windows.json"));
+  std::ofstream(bad / "train/windows.json") << "{\"clip\": [1, 2";
+  CHECK_THROWS_WITH(dataset::load_dataset(bad.string(), false), Catch::Contains("train/windows.json"));
 }
 
 TEST_CASE("a clip rotated by any heading gives the same normalised window", "[dataset]") {

@@ -7,6 +7,21 @@
 
 using namespace ego4o::core;
 
+namespace {
+
+// A version-1 .npy with the given shape text and `data_bytes` zero bytes of data, whatever the shape says.
+std::string write_raw(const std::filesystem::path& path, const std::string& shape, size_t data_bytes) {
+  std::string header = "{'descr': '<f4', 'fortran_order': False, 'shape': (" + shape + "), }\n";
+  std::ofstream out(path, std::ios::binary);
+  out.write("\x93NUMPY\x01\x00", 8);
+  const char len[2] = {static_cast<char>(header.size() & 0xff), static_cast<char>(header.size() >> 8)};
+  out.write(len, 2);
+  out << header << std::string(data_bytes, '\0');
+  return path.string();
+}
+
+}  // namespace
+
 TEST_CASE("npy round trip", "[npy]") {
   const auto dir = std::filesystem::temp_directory_path() / "ego4o_test_npy";
   std::filesystem::create_directories(dir);
@@ -19,4 +34,20 @@ TEST_CASE("npy round trip", "[npy]") {
   std::ofstream(dir / "bad.npy") << "not numpy";
   CHECK_THROWS_WITH(read_npy((dir / "bad.npy").string()), Catch::Contains("bad.npy"));
   CHECK_THROWS_WITH(read_npy((dir / "missing.npy").string()), Catch::Contains("cannot open"));
+}
+
+TEST_CASE("an npy shape that disagrees with the file's data is refused before any allocation, naming the file",
+          "[npy]") {
+  const auto dir = std::filesystem::temp_directory_path() / "ego4o_test_npy";
+  std::filesystem::create_directories(dir);
+  CHECK(read_npy(write_raw(dir / "ok.npy", "2, 3", 24)).size() == 6);
+  // A trillion floats claimed, 24 bytes present: refused without reserving 4 TB.
+  CHECK_THROWS_WITH(read_npy(write_raw(dir / "huge.npy", "1000000000000,", 24)),
+                    Catch::Contains("huge.npy") && Catch::Contains("needs 4000000000000 data bytes, the file has 24"));
+  CHECK_THROWS_WITH(read_npy(write_raw(dir / "short.npy", "2, 3", 20)), Catch::Contains("the file has 20"));
+  CHECK_THROWS_WITH(read_npy(write_raw(dir / "long.npy", "2, 3", 28)), Catch::Contains("the file has 28"));
+  CHECK_THROWS_WITH(read_npy(write_raw(dir / "overflow.npy", "4294967296, 4294967296", 24)),
+                    Catch::Contains("overflow.npy") && Catch::Contains("too large"));
+  CHECK_THROWS_WITH(read_npy(write_raw(dir / "digits.npy", "99999999999999999999,", 24)),
+                    Catch::Contains("digits.npy") && Catch::Contains("out of range"));
 }

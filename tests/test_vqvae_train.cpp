@@ -10,8 +10,10 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <limits>
 #include <sstream>
 
+#include "pipeline/core/npy.h"
 #include "pipeline/model/vqvae.h"
 #include "pipeline/model/vqvae_config.h"
 #include "pipeline/model/vqvae_io.h"
@@ -144,6 +146,20 @@ TEST_CASE("model directories round-trip for both kinds; bad directories are name
   other.width = 16;
   save_vqvae_config(other, (dir / kVqvaeConfigFile).string());
   CHECK_THROWS_WITH(load_vqvae(dir.string()), Catch::Contains("weights.pt"));
+  // Statistics that would make every pose NaN are refused, naming the file and the value.
+  save_vqvae(dir.string(), *m, kMean, kStd);
+  std::vector<float> mean(263, 0.0f);
+  mean[7] = std::numeric_limits<float>::quiet_NaN();
+  core::write_npy_f32((dir / kVqvaeMeanFile).string(), {263}, mean);
+  CHECK_THROWS_WITH(load_vqvae(dir.string()), Catch::Contains("mean.npy") && Catch::Contains("value 7"));
+  save_vqvae(dir.string(), *m, kMean, kStd);
+  auto stdv = std::vector<float>(263, 1.0f);
+  stdv[3] = std::numeric_limits<float>::infinity();
+  core::write_npy_f32((dir / kVqvaeStdFile).string(), {263}, stdv);
+  CHECK_THROWS_WITH(load_vqvae(dir.string()), Catch::Contains("std.npy") && Catch::Contains("value 3"));
+  stdv[3] = 0.0f;
+  core::write_npy_f32((dir / kVqvaeStdFile).string(), {263}, stdv);
+  CHECK_THROWS_WITH(load_vqvae(dir.string()), Catch::Contains("std.npy") && Catch::Contains("> 0"));
 }
 
 TEST_CASE("resume continues at the same step with the uninterrupted run's results", "[vqvae][train]") {

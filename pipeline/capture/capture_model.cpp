@@ -66,13 +66,6 @@ std::vector<float> stats_vector(const at::Tensor& t, const char* what) {
   return {c.data_ptr<float>(), c.data_ptr<float>() + c.numel()};
 }
 
-at::Tensor read_stats(const fs::path& file) {
-  const auto a = core::read_npy(file.string());
-  if (a.size() != 263) throw std::runtime_error(file.string() + ": expected 263 values, got " + std::to_string(a.size()));
-  std::vector<float> v(a.data.begin(), a.data.end());
-  return torch::tensor(v, torch::kFloat);
-}
-
 // Copies the regular files of a complete VQ-VAE directory (not its checkpoint folder).
 void copy_vqvae_dir(const fs::path& src, const fs::path& dst) {
   fs::remove_all(dst);
@@ -184,9 +177,8 @@ std::shared_ptr<CaptureModel> load_capture_model(const std::string& dir_str) {
     m->baseline = ImuPoserBaseline(m->baseline_config);
     model::load_module_weights(*m->baseline, (dir / "weights.pt").string());
     m->baseline->eval();
-    m->mean = read_stats(dir / "mean.npy");
-    m->std = read_stats(dir / "std.npy");
-    if (!(m->std > 0).all().item<bool>()) throw std::runtime_error((dir / "std.npy").string() + ": std must be > 0");
+    m->mean = model::read_feature_stats((dir / "mean.npy").string(), false);
+    m->std = model::read_feature_stats((dir / "std.npy").string(), true);
   } else {
     throw std::runtime_error(info_file.string() + ": kind '" + kind +
                              "' is not a capture model (expected 'encoder' or 'baseline')");

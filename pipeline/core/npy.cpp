@@ -1,7 +1,9 @@
 // NumPy .npy reading and writing (the format is a magic string, a header dict, then raw data).
 #include "pipeline/core/npy.h"
 
+#include <charconv>
 #include <cstring>
+#include <limits>
 #include <fstream>
 #include <regex>
 #include <stdexcept>
@@ -10,7 +12,7 @@ namespace ego4o::core {
 
 int64_t NpyArray::size() const {
   int64_t n = 1;
-  for (auto d : shape) n *= d;
+  for (auto d : shape) n *= d;  // read_npy bounds the product by the file's size
   return n;
 }
 
@@ -47,11 +49,27 @@ NpyArray read_npy(const std::string& path) {
   if (!std::regex_search(header, m, std::regex("'shape'\\s*:\\s*\\(([^)]*)\\)"))) throw fail("no shape in header");
   NpyArray a;
   const std::string dims = m[1];
+  // The shape decides the allocation, so it is checked against the bytes the file holds before any is made.
+  const int64_t itemsize = descr == "<f4" ? 4 : 8;
+  int64_t n = 1;
   std::regex num("\\d+");
   for (auto it = std::sregex_iterator(dims.begin(), dims.end(), num); it != std::sregex_iterator(); ++it) {
-    a.shape.push_back(std::stoll(it->str()));
+    const std::string d = it->str();
+    int64_t v = 0;
+    const auto r = std::from_chars(d.data(), d.data() + d.size(), v);
+    if (r.ec != std::errc() || r.ptr != d.data() + d.size()) throw fail("shape dimension " + d + " out of range");
+    if (v > 0 && n > std::numeric_limits<int64_t>::max() / itemsize / v) throw fail("shape (" + dims + ") too large");
+    n *= v;
+    a.shape.push_back(v);
   }
-  const int64_t n = a.size();
+  const std::streamoff data_start = in.tellg();
+  in.seekg(0, std::ios::end);
+  const std::streamoff data_bytes = in.tellg() - data_start;
+  in.seekg(data_start);
+  if (data_bytes != n * itemsize) {
+    throw fail("shape (" + dims + ") of " + descr + " needs " + std::to_string(n * itemsize) + " data bytes, the file has " +
+               std::to_string(data_bytes));
+  }
   a.data.resize(static_cast<size_t>(n));
   if (descr == "<f4") {
     std::vector<float> buf(static_cast<size_t>(n));

@@ -3,6 +3,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -40,25 +41,48 @@ std::vector<float> read_f32(const fs::path& p, int64_t expected_values) {
   return v;
 }
 
+// Every id a window holds indexes the manifest's lists (inspect, the evaluations' per-description tables), so
+// one out of range is refused here rather than read past a vector's end later.
+void check_ids(const fs::path& file, const char* key, const std::vector<int>& ids, size_t count) {
+  for (size_t i = 0; i < ids.size(); ++i) {
+    if (ids[i] < 0 || static_cast<size_t>(ids[i]) >= count) {
+      throw std::runtime_error(file.string() + ": " + key + "[" + std::to_string(i) + "] = " + std::to_string(ids[i]) +
+                               " is not one of the manifest's " + std::to_string(count) + " " + key + "s");
+    }
+  }
+}
+
 void load_split(const fs::path& dir, const std::string& name, const json& m, Split& s, bool tensors,
-                const fs::path& manifest) {
+                const fs::path& manifest, const Dataset& d) {
   if (!m.contains("splits") || !m["splits"].contains(name)) {
     throw std::runtime_error(manifest.string() + ": no split '" + name + "'");
   }
   const json& j = m["splits"][name];
   s.windows = j.at("windows").get<int64_t>();
   s.frames = m.at("frames_per_window").get<int>();
-  const json w = json::parse(read_text(dir / name / "windows.json"));
-  s.clip_id = w.at("clip").get<std::vector<int>>();
-  s.description_id = w.at("description").get<std::vector<int>>();
-  s.subject = w.at("subject").get<std::vector<std::string>>();
-  s.start = w.at("start").get<std::vector<int>>();
-  s.mirrored = w.at("mirrored").get<std::vector<bool>>();
-  // Datasets built before speed copies existed have no "speed": every window is as recorded.
-  s.speed = w.contains("speed") ? w.at("speed").get<std::vector<double>>() : std::vector<double>(s.mirrored.size(), 1.0);
-  if (static_cast<int64_t>(s.clip_id.size()) != s.windows) {
-    throw std::runtime_error((dir / name / "windows.json").string() + ": window count differs from the manifest");
+  const fs::path windows_file = dir / name / "windows.json";
+  try {
+    const json w = json::parse(read_text(windows_file));
+    s.clip_id = w.at("clip").get<std::vector<int>>();
+    s.description_id = w.at("description").get<std::vector<int>>();
+    s.subject = w.at("subject").get<std::vector<std::string>>();
+    s.start = w.at("start").get<std::vector<int>>();
+    s.mirrored = w.at("mirrored").get<std::vector<bool>>();
+    // Datasets built before speed copies existed have no "speed": every window is as recorded.
+    s.speed =
+        w.contains("speed") ? w.at("speed").get<std::vector<double>>() : std::vector<double>(s.mirrored.size(), 1.0);
+  } catch (const json::exception& e) {
+    throw std::runtime_error(windows_file.string() + ": " + e.what());
   }
+  for (const size_t n : {s.clip_id.size(), s.description_id.size(), s.subject.size(), s.start.size(),
+                         s.mirrored.size(), s.speed.size()}) {
+    if (static_cast<int64_t>(n) != s.windows) {
+      throw std::runtime_error(windows_file.string() + ": an array holds " + std::to_string(n) +
+                               " entries, the manifest says " + std::to_string(s.windows) + " windows");
+    }
+  }
+  check_ids(windows_file, "clip", s.clip_id, d.clips.size());
+  check_ids(windows_file, "description", s.description_id, d.descriptions.size());
   if (!tensors) return;
   const int64_t wf = s.windows * s.frames;
   s.features = read_f32(dir / name / "features.f32", wf * kFeatureDim);
@@ -78,19 +102,27 @@ Dataset load_dataset(const std::string& dir_str, bool load_tensors) {
   json m;
   try {
     m = json::parse(text);
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {
     throw std::runtime_error(manifest.string() + ": not valid JSON: " + e.what());
   }
   Dataset d;
   d.dir = dir_str;
   d.manifest_sha256 = sha256_hex(text);
+  auto bad = [&](const std::string& what) { return std::runtime_error(manifest.string() + ": " + what); };
   try {
-    if (m.at("format").get<std::string>() != "ego4o-dataset") throw std::runtime_error("format is not ego4o-dataset");
+    if (m.at("format").get<std::string>() != "ego4o-dataset") throw bad("format is not ego4o-dataset");
     d.fps = m.at("fps").get<double>();
     d.window = m.at("window").get<int>();
     const auto mean = m.at("stats").at("mean").get<std::vector<float>>();
     const auto stdv = m.at("stats").at("std").get<std::vector<float>>();
-    if (mean.size() != kFeatureDim || stdv.size() != kFeatureDim) throw std::runtime_error("stats must have 263 values");
+    if (mean.size() != kFeatureDim || stdv.size() != kFeatureDim) throw bad("stats must have 263 values");
+    for (int i = 0; i < kFeatureDim; ++i) {
+      // Training divides by std: a zero or NaN here would train on inf and NaN without a word.
+      if (!std::isfinite(mean[i]) || !std::isfinite(stdv[i]) || !(stdv[i] > 0)) {
+        throw bad("stats value " + std::to_string(i) + ": mean " + std::to_string(mean[i]) + ", std " +
+                  std::to_string(stdv[i]) + " (both must be finite, std > 0)");
+      }
+    }
     std::copy(mean.begin(), mean.end(), d.mean.begin());
     std::copy(stdv.begin(), stdv.end(), d.std.begin());
     for (const auto& desc : m.at("descriptions")) {
@@ -107,8 +139,15 @@ Dataset load_dataset(const std::string& dir_str, bool load_tensors) {
       ci.description_id = c.at("description").get<int>();
       d.clips.push_back(std::move(ci));
     }
-    load_split(dir, "train", m, d.train, load_tensors, manifest);
-    load_split(dir, "val", m, d.val, load_tensors, manifest);
+    for (size_t i = 0; i < d.clips.size(); ++i) {
+      const int id = d.clips[i].description_id;
+      if (id < 0 || static_cast<size_t>(id) >= d.descriptions.size()) {
+        throw bad("clips[" + std::to_string(i) + "].description = " + std::to_string(id) + " is not one of the " +
+                  std::to_string(d.descriptions.size()) + " descriptions");
+      }
+    }
+    load_split(dir, "train", m, d.train, load_tensors, manifest, d);
+    load_split(dir, "val", m, d.val, load_tensors, manifest, d);
   } catch (const json::exception& e) {
     throw std::runtime_error(manifest.string() + ": " + e.what());
   }

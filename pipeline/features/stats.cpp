@@ -69,7 +69,7 @@ FeatureStats FeatureStats::load_json(const std::string& path) {
   nlohmann::json j;
   try {
     j = nlohmann::json::parse(in);
-  } catch (const nlohmann::json::parse_error& e) {
+  } catch (const nlohmann::json::exception& e) {  // also out_of_range: a number like 1e400
     throw file_error(path, std::string("invalid JSON: ") + e.what());
   }
   if (!j.is_object() || j.value("format", std::string()) != kFormat)

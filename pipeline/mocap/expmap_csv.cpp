@@ -31,7 +31,7 @@ ExpmapSkeleton read_skeleton(const std::string& path) {
   nlohmann::json j;
   try {
     j = nlohmann::json::parse(buf);
-  } catch (const nlohmann::json::parse_error& e) {
+  } catch (const nlohmann::json::exception& e) {  // also out_of_range: a number like 1e400
     throw ParseError(path, 0, std::string("not valid JSON: ") + e.what());
   }
   ExpmapSkeleton s;

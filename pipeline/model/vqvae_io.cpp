@@ -4,6 +4,7 @@
 #include <torch/torch.h>
 #include <torch/version.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -64,19 +65,20 @@ std::vector<float> to_vector(const at::Tensor& t, const std::string& what) {
   return {c.data_ptr<float>(), c.data_ptr<float>() + c.numel()};
 }
 
-at::Tensor read_stats(const std::string& file) {
-  core::NpyArray a;
-  try {
-    a = core::read_npy(file);
-  } catch (const std::exception& e) {
-    throw std::runtime_error(std::string(e.what()));
-  }
+}  // namespace
+
+at::Tensor read_feature_stats(const std::string& file, bool positive) {
+  const core::NpyArray a = core::read_npy(file);
   if (a.size() != kFeatureDim) throw std::runtime_error(file + ": expected 263 values, got " + std::to_string(a.size()));
   std::vector<float> v(a.data.begin(), a.data.end());
+  for (size_t i = 0; i < v.size(); ++i) {
+    if (!std::isfinite(v[i]) || (positive && !(v[i] > 0))) {
+      throw std::runtime_error(file + ": value " + std::to_string(i) + " is " + std::to_string(a.data[i]) +
+                               (positive ? " (must be finite and > 0)" : " (must be finite)"));
+    }
+  }
   return torch::tensor(v, torch::kFloat);
 }
-
-}  // namespace
 
 void save_vqvae(const std::string& dir, VqvaeImpl& model, const at::Tensor& mean, const at::Tensor& std,
                 const nlohmann::json& training) {
@@ -146,9 +148,8 @@ LoadedVqvae load_vqvae(const std::string& dir) {
   }
   load_module_weights(*out.model, (d / kVqvaeWeightsFile).string());
   out.model->eval();
-  out.mean = read_stats((d / kVqvaeMeanFile).string());
-  out.std = read_stats((d / kVqvaeStdFile).string());
-  if (!(out.std > 0).all().item<bool>()) throw std::runtime_error((d / kVqvaeStdFile).string() + ": std must be > 0");
+  out.mean = read_feature_stats((d / kVqvaeMeanFile).string(), false);
+  out.std = read_feature_stats((d / kVqvaeStdFile).string(), true);
   return out;
 }
 

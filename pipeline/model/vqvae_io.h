@@ -44,6 +44,10 @@ void save_vqvae(const std::string& dir, VqvaeImpl& model, const at::Tensor& mean
 // Throws std::runtime_error naming the file for anything missing or inconsistent.
 LoadedVqvae load_vqvae(const std::string& dir);
 
+// A model directory's mean.npy / std.npy: 263 finite values, and with `positive` (std) every one > 0. Throws
+// std::runtime_error naming the file and the first bad index: a NaN there would turn every pose into NaN.
+at::Tensor read_feature_stats(const std::string& file, bool positive);
+
 // Torch module weights alone (used by save/load and the trainer's checkpoints).
 void save_module_weights(torch::nn::Module& module, const std::string& file);
 void load_module_weights(torch::nn::Module& module, const std::string& file);
