@@ -227,6 +227,35 @@ TEST_CASE("a truncated recording replays its whole chunks and reports what was d
   CHECK(ev.back().type == DriverEventType::kEndOfStream);
 }
 
+TEST_CASE("bytes after the footer (two recordings concatenated) are reported and counted, not dropped silently") {
+  const auto dir = test::temp_dir("drv_replay_after_footer");
+  const auto p = dir / "a.e4rec";
+  write_recording(p, 200, 50);
+  const auto first_size = fs::file_size(p);
+  const auto q = dir / "b.e4rec";
+  write_recording(q, 100, 50);
+  {
+    std::ofstream out(p, std::ios::binary | std::ios::app);
+    std::ifstream in(q, std::ios::binary);
+    out << in.rdbuf();
+  }
+  ReplaySource src(config(p, 0));
+  test::CollectSink sink;
+  test::run_to_end(src, sink);
+  CHECK(sink.imu().size() == 200);  // the first recording, whole
+  const auto rep = src.report();
+  CHECK(rep.clean_end);
+  CHECK(rep.bytes_discarded == fs::file_size(q));
+  CHECK(rep.chunks_discarded == 1);
+  CHECK_THAT(rep.stop_reason, Catch::Contains("after the footer at byte " + std::to_string(first_size)));
+  CHECK(src.stats().parse_errors == 1);
+  const auto ev = sink.events();
+  REQUIRE(ev.size() >= 2);
+  CHECK(ev[ev.size() - 2].type == DriverEventType::kError);
+  CHECK(ev[ev.size() - 2].kind == "after_footer");
+  CHECK_THAT(ev[ev.size() - 2].text, Catch::Contains("discarded"));
+}
+
 namespace {
 
 // Calls `on_imu` with every sample as it arrives (the driver thread's view of the moment).

@@ -367,7 +367,9 @@ bool RecordingReader::read_chunk() {
     } else if (h->type == kChunkFooter) {
       report_.clean_end = true;
       if (offset_ < file_size_) {
+        // Not read (two files concatenated, say): counted as one discarded region, as a torn tail is.
         report_.bytes_discarded += file_size_ - offset_;
+        ++report_.chunks_discarded;
         report_.stop_reason =
             std::to_string(file_size_ - offset_) + " bytes after the footer at byte " + std::to_string(offset_);
       }

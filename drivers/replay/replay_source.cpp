@@ -104,14 +104,16 @@ void ReplaySource::run(std::stop_token stop, SampleSink& sink) {
       report_ = rep;
     }
     passes_.fetch_add(1, std::memory_order_acq_rel);
-    if (!rep.clean_end) {
-      // A crash-truncated file is normal (docs/RECORDING.md): say what was left out, then go on.
+    if (!rep.clean_end || !rep.stop_reason.empty()) {
+      // A crash-truncated file is normal (docs/RECORDING.md), bytes after the footer are not: either way, say
+      // what was left out, then go on.
       const std::string what = "replay: " + cfg_.path + ": " + std::to_string(rep.chunks) + " chunk(s), " +
                                std::to_string(rep.records) + " record(s) replayed; " +
                                std::to_string(rep.bytes_discarded) + " byte(s) in " +
                                std::to_string(rep.chunks_discarded) + " chunk(s) discarded (" + rep.stop_reason + ")";
       spdlog::warn("{}", what);
-      DriverEvent ev{DriverEventType::kError, name(), {}, {}, 0, last_t_ns_, 0, "truncated", what};
+      DriverEvent ev{DriverEventType::kError, name(), {}, {}, 0, last_t_ns_, 0,
+                     rep.clean_end ? "after_footer" : "truncated", what};
       sink.push_event(ev);
     }
     if (!cfg_.loop || rep.records == 0) break;
