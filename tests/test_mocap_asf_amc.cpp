@@ -182,6 +182,9 @@ TEST_CASE("descriptions.tsv lookup", "[mocap][descriptions]") {
   spit(dir / "descriptions.tsv", "# stem\tfps\na\t120\tx\t\nb\tfast\ty\t\n");
   CHECK_THAT(parse_error([&] { mocap::Descriptions::load((dir / "descriptions.tsv").string()); }),
              Contains("descriptions.tsv:3:") && Contains("fast"));
+  spit(dir / "descriptions.tsv", "# stem\tfps\na\t120\tx\t\nb\t0.001\ty\t\n");  // resampled, hours of frames
+  CHECK_THAT(parse_error([&] { mocap::Descriptions::load((dir / "descriptions.tsv").string()); }),
+             Contains("descriptions.tsv:3:") && Contains("fps must be in [1, 1000]"));
   // An AMC with no rate anywhere is refused, not guessed.
   const auto bare = test::temp_dir("mocap_desc_none");
   spit(bare / "x.amc", slurp(kFix + "tiny.amc"));

@@ -128,6 +128,11 @@ TEST_CASE("malformed BVH give errors that name the file and line", "[mocap][bvh]
   CHECK_THAT(bad("head.bvh", "HIERARCHY\nROOT Hips\n{\n  OFFSET 0 0 0\n  CHANNELS 6 Xposition Yposition Zposition"
                              " Zrotation Xrotation Yrotation\n}\nMOTION\nFrames: 1\nFrame Tim: 0.1\n0 0 0 0 0 0\n"),
              Contains("head.bvh:9:") && Contains("Frame Time"));
+  const auto frame_time_line = s.find("Frame Time:");
+  REQUIRE(frame_time_line != std::string::npos);
+  const std::string ft = s.substr(frame_time_line, s.find('\n', frame_time_line) - frame_time_line);
+  CHECK_THAT(bad("ms.bvh", replace(s, ft, "Frame Time: 33.333")), Contains("ms.bvh:") && Contains("Frame Time 33.333"));
+  CHECK_THAT(bad("huge.bvh", replace(s, ft, "Frame Time: 1e300")), Contains("huge.bvh:") && Contains("outside"));
   CHECK_THAT(bad("notbvh.bvh", "hello\n"), Contains("notbvh.bvh:1:"));
   CHECK_THAT(bad("empty.bvh", ""), Contains("empty.bvh:") && Contains("HIERARCHY"));
 }

@@ -212,7 +212,9 @@ SourceMotion load_bvh(const std::string& path, double fps, double metres_per_uni
         r.fail("expected 'Frame Time: dt', got " + text::quoted(line));
       }
       frame_time = text::need_double(r, tok.back(), "Frame Time");
-      if (!(frame_time > 0)) r.fail("Frame Time must be > 0");
+      if (!(frame_time >= 1.0 / kMaxFileFps && frame_time <= 1.0 / kMinFileFps)) {
+        r.fail("Frame Time " + std::string(tok.back()) + " s is outside [0.001, 1] (1 to 1000 frames per second)");
+      }
     }
   }
   if (declared_frames < 0) r.fail("no 'Frames:' line after MOTION (truncated?)");

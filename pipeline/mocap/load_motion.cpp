@@ -69,7 +69,7 @@ Descriptions Descriptions::load(const std::string& tsv_path) {
     if (e.stem.empty()) r.fail("empty stem");
     if (!col[1].empty()) {
       e.fps = text::need_double(r, col[1], "fps");
-      if (!(e.fps > 0)) r.fail("fps must be > 0");
+      if (!(e.fps >= kMinFileFps && e.fps <= kMaxFileFps)) r.fail("fps must be in [1, 1000]");
     }
     if (col.size() > 2) e.description = std::string(col[2]);
     if (col.size() > 3) e.text = std::string(col[3]);

@@ -52,6 +52,11 @@ class ParseError : public std::runtime_error {
   int line_;
 };
 
+// The frame rates a file may state (BVH Frame Time, descriptions.tsv): capture runs at 30-480 Hz. Outside, it
+// is a unit slip (a Frame Time in ms) or damage, and resampling it would allocate hours of frames.
+constexpr double kMinFileFps = 1.0;
+constexpr double kMaxFileFps = 1000.0;
+
 // Loads any supported motion file, choosing the parser by extension and content: .amc (its .asf found
 // beside it or in an asf/ folder above), .bvh, and .txt/.csv rows of 3 + 3*38 comma-separated numbers.
 // Frame rate: BVH from Frame Time, AMC from descriptions.tsv, exp-map 120 Hz; a descriptions.tsv entry wins
