@@ -4,6 +4,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <cmath>
 #include <fstream>
 #include <sstream>
 
@@ -91,10 +92,11 @@ DaemonConfig parse(core::ConfigReader r) {
     k.check(core::parse_imu_location(cal.heading_sensor).has_value(), "heading_sensor", "must be H, LW, RW, LP or RP");
     k.get("device_world_up", cal.device_world_up);
     k.check(cal.device_world_up.empty() ||
-                (cal.device_world_up.size() == 3 &&
+                (cal.device_world_up.size() == 3 && std::isfinite(cal.device_world_up[0]) &&
+                 std::isfinite(cal.device_world_up[1]) && std::isfinite(cal.device_world_up[2]) &&
                  cal.device_world_up[0] * cal.device_world_up[0] + cal.device_world_up[1] * cal.device_world_up[1] +
                          cal.device_world_up[2] * cal.device_world_up[2] > 1e-12),
-            "device_world_up", "must be empty or a non-zero [x, y, z]");
+            "device_world_up", "must be empty or a finite, non-zero [x, y, z]");
     k.get("snap_up_to_axis_deg", cal.snap_up_to_axis_deg);
     k.check(cal.snap_up_to_axis_deg >= 0 && cal.snap_up_to_axis_deg < 45, "snap_up_to_axis_deg", "must be in [0, 45)");
     k.get("remove_acc_bias", cal.remove_acc_bias);

@@ -4,6 +4,7 @@
 #include <catch2/catch.hpp>
 
 #include <filesystem>
+#include <fstream>
 
 #include "pipeline/capture/baseline.h"
 #include "pipeline/capture/capture_model.h"
@@ -90,6 +91,8 @@ TEST_CASE("train_baseline writes a flat model directory that loads in one call",
   stdv[100] = -1.0f;
   core::write_npy_f32((fs::path(opt.out_dir) / "std.npy").string(), {263}, stdv);
   CHECK_THROWS_WITH(load_capture_model(opt.out_dir), Catch::Contains("std.npy") && Catch::Contains("value 100"));
+  std::ofstream(fs::path(opt.out_dir) / "model.json") << R"({"kind": 5})";
+  CHECK_THROWS_WITH(load_capture_model(opt.out_dir), Catch::Contains("model.json") && Catch::Contains("string"));
 }
 
 TEST_CASE("the baseline keeps and ships the same weight average as the encoder", "[baseline]") {

@@ -37,6 +37,9 @@ TEST_CASE("config errors name file, line and key", "[config]") {
   // Out of range.
   CHECK_THROWS_WITH(daemon::parse_daemon_config("stream:\n  window_tokens: 0\n"),
                     Catch::Contains("stream.window_tokens") && Catch::Contains(":2"));
+  // A key that is not a name (a YAML sequence as a key).
+  CHECK_THROWS_WITH(daemon::parse_daemon_config("publish:\n  ? [a, b]\n  : 1\n", "k.yaml"),
+                    Catch::Contains("k.yaml:2") && Catch::Contains("a key must be a name"));
   // A typo is an unknown key, not silently ignored.
   CHECK_THROWS_WITH(daemon::parse_daemon_config("publish:\n  pub_endpont: tcp://x\n"),
                     Catch::Contains("publish.pub_endpont") && Catch::Contains("not a known setting"));

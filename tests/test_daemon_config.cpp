@@ -121,6 +121,8 @@ TEST_CASE("runtime keys are validated with file, line and key", "[daemon][config
              Catch::Contains("t.yaml:3") && Catch::Contains("stream.calibration.pose"));
   CHECK_THAT(err("stream:\n  calibration:\n    required: [H, XX]\n"), Catch::Contains("stream.calibration.required"));
   CHECK_THAT(err("stream:\n  calibration:\n    device_world_up: [0, 1]\n"), Catch::Contains("device_world_up"));
+  CHECK_THAT(err("stream:\n  calibration:\n    device_world_up: [.inf, 0, 0]\n"),
+             Catch::Contains("t.yaml:3") && Catch::Contains("stream.calibration.device_world_up"));
   CHECK_THAT(err("stream:\n  calibration:\n    windw_s: 2\n"), Catch::Contains("stream.calibration.windw_s"));
   CHECK_THAT(err("stream:\n  inference_queue: 0\n"), Catch::Contains("stream.inference_queue"));
   CHECK_THAT(err("publish:\n  num_joints: 23\n"), Catch::Contains("publish.num_joints"));

@@ -160,6 +160,8 @@ TEST_CASE("model directories round-trip for both kinds; bad directories are name
   stdv[3] = 0.0f;
   core::write_npy_f32((dir / kVqvaeStdFile).string(), {263}, stdv);
   CHECK_THROWS_WITH(load_vqvae(dir.string()), Catch::Contains("std.npy") && Catch::Contains("> 0"));
+  std::ofstream(dir / "model.json") << "[1, 2]";
+  CHECK_THROWS_WITH(load_vqvae(dir.string()), Catch::Contains("model.json"));
 }
 
 TEST_CASE("resume continues at the same step with the uninterrupted run's results", "[vqvae][train]") {

@@ -152,11 +152,15 @@ std::shared_ptr<CaptureModel> load_capture_model(const std::string& dir_str) {
   auto m = std::make_shared<CaptureModel>();
   m->dir = dir_str;
   m->info = read_json(info_file);
-  const std::string kind = m->info.value("kind", "");
+  std::string kind, vq_rel = kVqvaeSubdir;
+  try {
+    kind = m->info.value("kind", "");
+    if (m->info.contains("vqvae") && m->info["vqvae"].is_object()) vq_rel = m->info["vqvae"].value("dir", vq_rel);
+  } catch (const nlohmann::json::exception& e) {  // a kind that is not a string, a model.json that is not an object
+    throw std::runtime_error(info_file.string() + ": " + e.what());
+  }
   if (kind == "encoder") {
     m->kind = CaptureKind::kEncoder;
-    std::string vq_rel = kVqvaeSubdir;
-    if (m->info.contains("vqvae") && m->info["vqvae"].is_object()) vq_rel = m->info["vqvae"].value("dir", vq_rel);
     m->vqvae_dir = (dir / vq_rel).string();
     auto vq = model::load_vqvae(m->vqvae_dir);
     if (vq.model->num_parts() != 6) {

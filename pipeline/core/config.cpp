@@ -74,6 +74,7 @@ YAML::Node ConfigReader::raw(const std::string& key) {
 void ConfigReader::finish() const {
   if (!node_.IsMap()) return;
   for (const auto& kv : node_) {
+    if (!kv.first.IsScalar()) throw ConfigError(file_, kv.first.Mark().line + 1, full_key("?"), "a key must be a name");
     const std::string k = kv.first.as<std::string>();
     if (!read_.count(k)) {
       throw ConfigError(file_, kv.first.Mark().line + 1, full_key(k), "is not a known setting");

@@ -140,7 +140,12 @@ LoadedVqvae load_vqvae(const std::string& dir) {
     throw std::runtime_error(info_file + ": not valid JSON: " + e.what());
   }
   out.config = load_vqvae_config((d / kVqvaeConfigFile).string());
-  const std::string kind = out.info.value("kind", "");
+  std::string kind;
+  try {
+    kind = out.info.value("kind", "");
+  } catch (const nlohmann::json::exception& e) {  // a kind that is not a string, a model.json that is not an object
+    throw std::runtime_error(info_file + ": " + e.what());
+  }
   out.model = make_vqvae(out.config);
   if (kind != out.model->kind()) {
     throw std::runtime_error(info_file + ": kind '" + kind + "' does not match config.yaml mode '" +
