@@ -232,7 +232,7 @@ TEST_CASE("a dataset builds, loads and passes inspection", "[dataset]") {
   CHECK_THROWS_WITH(load_edited("manifest.json", [](json& m) { m["clips"][0]["description"] = 100000; }),
                     Catch::Contains("manifest.json") && Catch::Contains("clips[0].description = 100000"));
   CHECK_THROWS_WITH(load_edited("manifest.json", [](json& m) { m["stats"]["std"][5] = 0.0; }),
-                    Catch::Contains("manifest.json") && Catch::Contains("stats value 5"));
+                    Catch::Contains("manifest.json") && Catch::Contains("stats: entry 5"));
   CHECK_THROWS_WITH(load_edited("val/windows.json", [](json& w) { w["clip"][0] = 99; }),
                     Catch::Contains("windows.json") && Catch::Contains("clip[0] = 99"));
   CHECK_THROWS_WITH(load_edited("train/windows.json", [](json& w) { w["start"].erase(0); }),

@@ -3,13 +3,13 @@
 
 #include <nlohmann/json.hpp>
 
-#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
 
 #include "pipeline/dataset/sha256.h"
+#include "pipeline/features/stats.h"
 
 namespace ego4o::dataset {
 
@@ -116,15 +116,12 @@ Dataset load_dataset(const std::string& dir_str, bool load_tensors) {
     const auto mean = m.at("stats").at("mean").get<std::vector<float>>();
     const auto stdv = m.at("stats").at("std").get<std::vector<float>>();
     if (mean.size() != kFeatureDim || stdv.size() != kFeatureDim) throw bad("stats must have 263 values");
-    for (int i = 0; i < kFeatureDim; ++i) {
-      // Training divides by std: a zero or NaN here would train on inf and NaN without a word.
-      if (!std::isfinite(mean[i]) || !std::isfinite(stdv[i]) || !(stdv[i] > 0)) {
-        throw bad("stats value " + std::to_string(i) + ": mean " + std::to_string(mean[i]) + ", std " +
-                  std::to_string(stdv[i]) + " (both must be finite, std > 0)");
-      }
-    }
-    std::copy(mean.begin(), mean.end(), d.mean.begin());
-    std::copy(stdv.begin(), stdv.end(), d.std.begin());
+    features::FeatureStats stats;
+    std::copy(mean.begin(), mean.end(), stats.mean.begin());
+    std::copy(stdv.begin(), stdv.end(), stats.std.begin());
+    stats.check(manifest.string() + ": stats");  // training divides by std: a zero or NaN would train on inf
+    d.mean = stats.mean;
+    d.std = stats.std;
     for (const auto& desc : m.at("descriptions")) {
       d.descriptions.push_back(desc.at("description").get<std::string>());
       d.texts.push_back(desc.value("text", ""));

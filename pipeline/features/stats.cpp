@@ -22,13 +22,13 @@ std::runtime_error file_error(const std::string& path, const std::string& why) {
   return std::runtime_error(path + ": " + why);
 }
 
-void check_std(const FeatureStats& s, const std::string& path) {
-  for (int d = 0; d < kFeatureDim; ++d)
-    if (!(s.std[d] > 0.f) || !std::isfinite(s.std[d]) || !std::isfinite(s.mean[d]))
-      throw file_error(path, "entry " + std::to_string(d) + " has a non-finite mean or a std that is not > 0");
-}
-
 }  // namespace
+
+void FeatureStats::check(const std::string& where) const {
+  for (int d = 0; d < kFeatureDim; ++d)
+    if (!(std[d] > 0.f) || !std::isfinite(std[d]) || !std::isfinite(mean[d]))
+      throw file_error(where, "entry " + std::to_string(d) + " has a non-finite mean or a std that is not > 0");
+}
 
 void FeatureStats::normalize_rows(float* rows, int64_t num_rows) const {
   std::array<float, kFeatureDim> inv{};
@@ -85,7 +85,7 @@ FeatureStats FeatureStats::load_json(const std::string& path) {
       dst[d] = j[key][d].get<float>();
     }
   }
-  check_std(s, path);
+  s.check(path);
   return s;
 }
 
@@ -111,7 +111,7 @@ FeatureStats FeatureStats::load_raw(const std::string& path) {
   in.read(reinterpret_cast<char*>(s.mean.data()), sizeof(float) * kFeatureDim);
   in.read(reinterpret_cast<char*>(s.std.data()), sizeof(float) * kFeatureDim);
   if (!in) throw file_error(path, "read failed");
-  check_std(s, path);
+  s.check(path);
   return s;
 }
 
@@ -125,7 +125,7 @@ FeatureStats FeatureStats::load_npy(const std::string& mean_path, const std::str
     s.mean[i] = static_cast<float>(m.data[i]);
     s.std[i] = static_cast<float>(d.data[i]);
   }
-  check_std(s, std_path);
+  s.check(std_path);
   return s;
 }
 

@@ -20,6 +20,10 @@ struct FeatureStats {
   void normalize_rows(float* rows, int64_t num_rows) const;
   void denormalize_rows(float* rows, int64_t num_rows) const;
 
+  // Throws std::runtime_error "<where>: entry d has a non-finite mean or a std that is not > 0" (every loader
+  // calls it: normalising divides by std).
+  void check(const std::string& where) const;
+
   // JSON: {"format": "ego4o-feature-stats", "version": 1, "dim": 263, "std_pooling": ..., "mean": [...],
   // "std": [...]}. Floats are written with enough digits to read back bit-identically.
   void save_json(const std::string& path) const;
