@@ -29,9 +29,9 @@ struct ReplayArgs {
 };
 
 // The configuration the recording was made with (its first config record), if any.
-std::optional<std::string> recorded_config(const std::string& path) {
-  replay::RecordingReader reader(path);  // throws RecordingError naming the file
-  for (int i = 0; i < 64; ++i) {         // the daemon writes it first; do not scan a whole file
+std::optional<std::string> recorded_config(const std::string& path, bool salvage) {
+  replay::RecordingReader reader(path, replay::ReaderOptions{salvage});  // throws RecordingError naming the file
+  for (int i = 0; i < 64; ++i) {  // the daemon writes it first; do not scan a whole file
     auto r = reader.next();
     if (!r) break;
     if (const auto* t = std::get_if<replay::TextRecord>(&*r); t && t->type == replay::RecordType::kConfig)
@@ -54,7 +54,8 @@ void add_replay_command(CLI::App& app, int& rc) {
   cmd->add_option("--for-s", a->for_s, "Stop after this many seconds (0: at the end of the recording)")
       ->check(CLI::Range(0.0, 1e7));  // 1e7 s is 115 days; beyond it the ns arithmetic would overflow
   cmd->add_flag("--loop", a->loop, "Start again at the end (until stopped)");
-  cmd->add_flag("--salvage", a->salvage, "Skip damaged chunks instead of stopping at the first one");
+  cmd->add_flag("--salvage", a->salvage,
+                "Skip damaged chunks (and a damaged file header) instead of stopping at the first one");
   cmd->add_option("--record", a->record, "Record the replayed inputs again into this file");
   cmd->add_option("--pub", a->pub, "Override publish.pub_endpoint");
   cmd->add_option("--control", a->control, "Override publish.control_endpoint");
@@ -71,7 +72,7 @@ void add_replay_command(CLI::App& app, int& rc) {
     runtime::RuntimeOptions opt;
     if (!a->config.empty()) {
       opt.config = load_daemon_config(a->config);
-    } else if (auto text = recorded_config(a->file)) {
+    } else if (auto text = recorded_config(a->file, a->salvage)) {
       opt.config = parse_daemon_config(*text, a->file + " (recorded config)");
     } else {
       spdlog::warn("{} holds no config record; using the defaults", a->file);

@@ -315,6 +315,39 @@ TEST_CASE("a corrupt chunk mid-file is counted when the replay reaches it, not a
   CHECK(src.stats().parse_errors == 1);      // and not counted twice at the end
 }
 
+TEST_CASE("salvage replays every sample behind a damaged file header and reports it; stop mode refuses the file") {
+  const auto dir = test::temp_dir("drv_replay_bad_header");
+  const auto p = dir / "a.e4rec";
+  write_recording(p, 500, 100);
+  {  // One flipped bit in the header's start time: its CRC fails.
+    std::fstream f(p, std::ios::in | std::ios::out | std::ios::binary);
+    f.seekg(20);
+    char c = 0;
+    f.read(&c, 1);
+    c = static_cast<char>(c ^ 0x04);
+    f.seekp(20);
+    f.write(&c, 1);
+  }
+  CHECK_THROWS_WITH(ReplaySource(config(p, 0)), Catch::Contains("corrupt"));
+  auto cfg = config(p, 0);
+  cfg.skip_corrupt_chunks = true;
+  ReplaySource src(cfg);
+  test::CollectSink sink;
+  test::run_to_end(src, sink);
+  const auto imu = sink.imu();
+  REQUIRE(imu.size() == 500);
+  for (size_t i = 0; i < imu.size(); ++i) REQUIRE(test::same_sample(imu[i], sample(i)));
+  const auto rep = src.report();
+  CHECK(rep.header_damaged);
+  CHECK(rep.clean_end);
+  CHECK(src.stats().parse_errors == 1);
+  const auto ev = sink.events();
+  REQUIRE(ev.size() >= 2);
+  CHECK(ev[ev.size() - 2].type == DriverEventType::kError);
+  CHECK(ev[ev.size() - 2].kind == "damaged_header");
+  CHECK_THAT(ev[ev.size() - 2].text, Catch::Contains("damaged file header"));
+}
+
 TEST_CASE("looping replays shift time and sequence so both keep increasing") {
   const auto dir = test::temp_dir("drv_replay_loop");
   const auto p = dir / "a.e4rec";

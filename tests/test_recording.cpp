@@ -1,9 +1,11 @@
-// Recording file: round trip, flush cadence, truncation at every offset, CRC-detected corruption, garbage files.
+// Recording file: round trip, flush cadence, truncation at every offset, CRC-detected corruption (chunks and the
+// file header), garbage files.
 #include <catch2/catch.hpp>
 
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <random>
 #include <vector>
 
@@ -328,6 +330,59 @@ TEST_CASE("corrupted bytes are caught by the CRC; salvage mode skips the bad chu
   }
 }
 
+TEST_CASE("salvage mode reads every chunk behind a damaged file header; stop mode refuses the file", "[recording]") {
+  const auto dir = test::temp_dir("rec_bad_header");
+  const auto p = dir / "c.e4rec";
+  make_recording(p, 500, 100);
+  const auto bytes = read_bytes(p);
+  const auto bad_path = dir / "bad.e4rec";
+  ReaderOptions salvage;
+  salvage.skip_corrupt_chunks = true;
+  // Every bit of the 32-byte header, one at a time: magic, version, size, start time, flags and the CRC itself.
+  for (size_t bit = 0; bit < 32 * 8; ++bit) {
+    auto b = bytes;
+    b[bit / 8] ^= static_cast<uint8_t>(1u << (bit % 8));
+    write_bytes(bad_path, b, b.size());
+    INFO("flipped bit " << bit);
+    CHECK_THROWS_AS(RecordingReader(bad_path.string()), RecordingError);
+    RecordingReader r(bad_path.string(), salvage);
+    const auto recs = r.read_all();
+    const auto& rep = r.report();
+    CHECK(count_imu(recs) == 500);
+    CHECK(rep.header_damaged);
+    CHECK(rep.clean_end);
+    CHECK(rep.chunks == 7);
+    CHECK(rep.bytes_discarded == 32);
+    CHECK(rep.bytes_ok + rep.bytes_discarded == b.size());
+    CHECK(r.version() == 1);
+    CHECK(r.start_host_t_ns() == 0);  // unknown, not whatever the damaged field held
+    CHECK_THAT(rep.stop_reason, Catch::Contains("damaged file header") && Catch::Contains("chunks from byte 32"));
+  }
+  // A header torn off entirely (the first 20 bytes gone): still found by the scan.
+  {
+    std::vector<uint8_t> b(bytes.begin() + 20, bytes.end());
+    write_bytes(bad_path, b, b.size());
+    CHECK_THROWS_WITH(RecordingReader(bad_path.string()), Catch::Contains("not an ego4o recording"));
+    RecordingReader r(bad_path.string(), salvage);
+    CHECK(count_imu(r.read_all()) == 500);
+    CHECK(r.report().bytes_discarded == 12);
+  }
+  // Salvage finds nothing in a file with no intact chunk and says so, naming the file.
+  std::vector<uint8_t> junk(4096);
+  std::mt19937 rng(9);
+  for (auto& c : junk) c = static_cast<uint8_t>(rng());
+  write_bytes(bad_path, junk, junk.size());
+  CHECK_THROWS_WITH(RecordingReader(bad_path.string(), salvage),
+                    Catch::Contains(bad_path.string()) && Catch::Contains("salvage found no intact chunk"));
+  // A header whose CRC holds is what the writer wrote: an unknown version is refused in salvage mode too.
+  auto v2 = bytes;
+  v2[8] = 2;
+  const uint32_t crc = crc32(std::span<const uint8_t>(v2).first(28));
+  for (int k = 0; k < 4; ++k) v2[28 + k] = static_cast<uint8_t>(crc >> (8 * k));
+  write_bytes(bad_path, v2, v2.size());
+  CHECK_THROWS_WITH(RecordingReader(bad_path.string(), salvage), Catch::Contains("recording version 2"));
+}
+
 TEST_CASE("garbage and foreign files give clear errors or a clean stop, never a crash", "[recording]") {
   const auto dir = test::temp_dir("rec_garbage");
   const auto p = dir / "g.bin";
@@ -363,11 +418,20 @@ TEST_CASE("garbage and foreign files give clear errors or a clean stop, never a 
     auto b = bytes;
     const int flips = 1 + trial % 20;
     for (int f = 0; f < flips; ++f) b[32 + rng() % (b.size() - 32)] = static_cast<uint8_t>(rng());
+    if (trial % 4 == 3) b[rng() % 32] ^= 0x10;  // a salvage trial with a damaged file header too
     const size_t len = 32 + rng() % (b.size() - 31);
     write_bytes(p, b, len);
     ReaderOptions opt;
     opt.skip_corrupt_chunks = trial % 2;
-    RecordingReader r(p.string(), opt);
+    std::unique_ptr<RecordingReader> opened;
+    try {
+      opened = std::make_unique<RecordingReader>(p.string(), opt);
+    } catch (const RecordingError& e) {
+      INFO(e.what());
+      CHECK(trial % 4 == 3);  // only a damaged header with no intact chunk left refuses to open
+      continue;
+    }
+    RecordingReader& r = *opened;
     const auto recs = r.read_all();
     const auto& rep = r.report();
     CHECK(rep.bytes_ok + rep.bytes_discarded == len);

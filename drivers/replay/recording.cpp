@@ -237,24 +237,27 @@ RecordingReader::RecordingReader(const std::string& path, ReaderOptions opt) : p
   std::rewind(file_.get());
   std::array<uint8_t, kFileHeaderBytes> h{};
   const size_t got = std::fread(h.data(), 1, h.size(), file_.get());
+  std::string damage;  // why the file header cannot be trusted; empty when it can
+  uint32_t header_bytes = 0;
   if (got < kFileMagic.size() || !std::equal(kFileMagic.begin(), kFileMagic.end(), h.begin())) {
-    throw RecordingError(path_ + ": not an ego4o recording (no EGO4OREC magic at the start; " +
-                         std::to_string(file_size_) + " bytes)");
+    damage = "not an ego4o recording (no EGO4OREC magic at the start; " + std::to_string(file_size_) + " bytes)";
+  } else if (got < kFileHeaderBytes) {
+    damage = "truncated file header (" + std::to_string(got) + " of " + std::to_string(kFileHeaderBytes) + " bytes)";
+  } else {
+    LeReader r(h);
+    r.skip(kFileMagic.size());
+    version_ = r.u32();
+    header_bytes = r.u32();
+    start_host_t_ns_ = r.i64();
+    r.u32();  // flags
+    if (r.u32() != crc32(std::span<const uint8_t>(h).first(28))) damage = "the file header is corrupt (CRC mismatch)";
   }
-  if (got < kFileHeaderBytes) {
-    throw RecordingError(path_ + ": truncated file header (" + std::to_string(got) + " of " +
-                         std::to_string(kFileHeaderBytes) + " bytes)");
+  if (!damage.empty()) {
+    if (!opt_.skip_corrupt_chunks) throw RecordingError(path_ + ": " + damage);
+    salvage_header(damage);
+    return;
   }
-  LeReader r(h);
-  r.skip(kFileMagic.size());
-  version_ = r.u32();
-  const uint32_t header_bytes = r.u32();
-  start_host_t_ns_ = r.i64();
-  r.u32();  // flags
-  const uint32_t crc = r.u32();
-  if (crc != crc32(std::span<const uint8_t>(h).first(28))) {
-    throw RecordingError(path_ + ": the file header is corrupt (CRC mismatch)");
-  }
+  // The CRC held, so these fields are what the writer wrote: a version or size we cannot read is not damage.
   if (version_ != kRecordingVersion) {
     throw RecordingError(path_ + ": recording version " + std::to_string(version_) + ", this build reads " +
                          std::to_string(kRecordingVersion));
@@ -264,6 +267,19 @@ RecordingReader::RecordingReader(const std::string& path, ReaderOptions opt) : p
   }
   offset_ = header_bytes;
   report_.bytes_ok = header_bytes;
+}
+
+void RecordingReader::salvage_header(const std::string& damage) {
+  // Only version 1 exists, so its layout is assumed. The scan starts at byte 0, not 32: a chunk header
+  // must pass its own CRC, which no byte of a file header or of foreign data does by chance.
+  const auto first = find_next_chunk(0);
+  if (!first) throw RecordingError(path_ + ": " + damage + "; salvage found no intact chunk after it");
+  version_ = kRecordingVersion;
+  start_host_t_ns_ = 0;  // unknown: the field may be the damaged one
+  report_.header_damaged = true;
+  report_.stop_reason = "damaged file header: " + damage + "; chunks from byte " + std::to_string(*first);
+  report_.bytes_discarded = *first;
+  offset_ = *first;
 }
 
 RecordingReader::~RecordingReader() = default;
@@ -368,10 +384,12 @@ bool RecordingReader::read_chunk() {
       report_.clean_end = true;
       if (offset_ < file_size_) {
         // Not read (two files concatenated, say): counted as one discarded region, as a torn tail is.
+        report_.bytes_after_footer = file_size_ - offset_;
         report_.bytes_discarded += file_size_ - offset_;
         ++report_.chunks_discarded;
-        report_.stop_reason =
+        const std::string what =
             std::to_string(file_size_ - offset_) + " bytes after the footer at byte " + std::to_string(offset_);
+        report_.stop_reason = report_.stop_reason.empty() ? what : report_.stop_reason + "; " + what;
       }
       done_ = true;
       return false;

@@ -116,21 +116,26 @@ struct ReaderOptions {
 };
 
 struct ReadReport {
-  uint64_t chunks = 0;            // verified chunks read
-  uint64_t records = 0;           // records returned
-  uint64_t bytes_ok = 0;          // file header + verified chunks
-  uint64_t bytes_discarded = 0;   // bytes not read as verified chunks
-  uint64_t chunks_discarded = 0;  // bad chunks (a torn tail counts as one), plus intact ones not read after a stop
-  uint64_t unknown_records = 0;   // valid framing, type unknown to this version: skipped
-  uint64_t bad_records = 0;       // valid framing, invalid contents (e.g. a location out of range): skipped
-  uint64_t unknown_chunks = 0;    // verified chunks of an unknown type: skipped
-  bool clean_end = false;         // the writer's footer was read
-  std::string stop_reason;        // empty when the file ended cleanly; else what and where (byte offset)
+  uint64_t chunks = 0;              // verified chunks read
+  uint64_t records = 0;             // records returned
+  uint64_t bytes_ok = 0;            // file header + verified chunks
+  uint64_t bytes_discarded = 0;     // bytes not read as verified chunks
+  uint64_t chunks_discarded = 0;    // bad chunks (a torn tail counts as one), plus intact ones not read after a stop
+  uint64_t unknown_records = 0;     // valid framing, type unknown to this version: skipped
+  uint64_t bad_records = 0;         // valid framing, invalid contents (e.g. a location out of range): skipped
+  uint64_t unknown_chunks = 0;      // verified chunks of an unknown type: skipped
+  bool clean_end = false;           // the writer's footer was read
+  bool header_damaged = false;      // salvage only: the file header failed its checks; chunks were found by scanning
+  uint64_t bytes_after_footer = 0;  // bytes after a footer that is not the file's end (not read)
+  std::string stop_reason;          // empty when the file ended cleanly; else what and where (byte offset)
 };
 
 // Reads a recording back, verifying every chunk; never crashes or throws on damaged contents
 // (those end the read, described in report()). Only failing to open, or a file that is not a
-// recording at all (bad magic, unknown major version, too short), throws RecordingError.
+// recording at all (bad magic, unknown major version, too short), throws RecordingError. In salvage
+// mode a damaged file header (magic, CRC, truncation) is not fatal while an intact chunk can be found
+// after it: the 32-byte header is the one part of a file the writer never rewrites, so a bit flipped
+// there must not cost every chunk behind it.
 class RecordingReader {
  public:
   explicit RecordingReader(const std::string& path, ReaderOptions opt = {});
@@ -149,6 +154,7 @@ class RecordingReader {
 
  private:
   bool read_chunk();  // false at the end
+  void salvage_header(const std::string& damage);
   void stop(const std::string& reason, uint64_t at_offset);
   std::optional<uint64_t> find_next_chunk(uint64_t from) const;
   void decode_payload(const std::vector<uint8_t>& payload, uint32_t records);

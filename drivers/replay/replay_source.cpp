@@ -12,6 +12,17 @@
 #include "pipeline/core/config.h"
 
 namespace ego4o::drivers {
+namespace {
+
+// The kError event's kind for a pass that left something out, most serious cause first.
+const char* damage_kind(const replay::ReadReport& rep) {
+  if (rep.header_damaged) return "damaged_header";
+  if (!rep.clean_end) return "truncated";
+  if (rep.bytes_after_footer > 0 && rep.chunks_discarded == 1) return "after_footer";
+  return "damaged_chunks";  // salvage skipped chunks and still reached the footer
+}
+
+}  // namespace
 
 void ReplayConfig::validate() const {
   if (path.empty()) throw std::invalid_argument("ReplayConfig.path must name a recording file");
@@ -105,15 +116,14 @@ void ReplaySource::run(std::stop_token stop, SampleSink& sink) {
     }
     passes_.fetch_add(1, std::memory_order_acq_rel);
     if (!rep.clean_end || !rep.stop_reason.empty()) {
-      // A crash-truncated file is normal (docs/RECORDING.md), bytes after the footer are not: either way, say
-      // what was left out, then go on.
+      // A crash-truncated file is normal (docs/RECORDING.md), damage is not: either way, say what was left out,
+      // then go on.
       const std::string what = "replay: " + cfg_.path + ": " + std::to_string(rep.chunks) + " chunk(s), " +
                                std::to_string(rep.records) + " record(s) replayed; " +
                                std::to_string(rep.bytes_discarded) + " byte(s) in " +
                                std::to_string(rep.chunks_discarded) + " chunk(s) discarded (" + rep.stop_reason + ")";
       spdlog::warn("{}", what);
-      DriverEvent ev{DriverEventType::kError, name(), {}, {}, 0, last_t_ns_, 0,
-                     rep.clean_end ? "after_footer" : "truncated", what};
+      DriverEvent ev{DriverEventType::kError, name(), {}, {}, 0, last_t_ns_, 0, damage_kind(rep), what};
       sink.push_event(ev);
     }
     if (!cfg_.loop || rep.records == 0) break;
@@ -136,7 +146,7 @@ bool ReplaySource::play_pass(std::stop_token stop, SampleSink& sink, Pacer& pace
   uint64_t counted = 0;
   auto count_errors = [&] {
     const auto& rep = reader.report();
-    const uint64_t seen = rep.bad_records + rep.chunks_discarded;
+    const uint64_t seen = rep.bad_records + rep.chunks_discarded + (rep.header_damaged ? 1 : 0);
     if (seen > counted) {  // the report only grows
       stats_.parse_errors.fetch_add(seen - counted, std::memory_order_relaxed);
       counted = seen;
