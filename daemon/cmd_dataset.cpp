@@ -29,11 +29,12 @@ int run_build(BuildArgs& a) {
   o.split.by = a.split_by;
   o.split.val_fraction = a.val_fraction;
   if (!a.val_subjects.empty()) o.split.val_subjects = a.val_subjects;
-  const auto sum = dataset::build_dataset(o, dataset::load_clip, [](const std::string& line) {
-    std::cout << line << std::endl;
-  });
+  const auto sum =
+      dataset::build_dataset(o, dataset::load_clip, [](const std::string& line) { std::cout << line << std::endl; });
   std::cout << "built " << o.out_dir << ": " << sum.clips << " clips (" << sum.clips_failed << " failed), "
-            << sum.train_windows << " train + " << sum.val_windows << " val windows in " << sum.seconds << " s\n";
+            << sum.train_windows << " train + " << sum.val_windows << " val windows in " << sum.seconds << " s";
+  if (sum.windows_dropped > 0) std::cout << "; " << sum.windows_dropped << " window(s) dropped for non-finite values";
+  std::cout << "\n";
   return sum.clips_failed > 0 && sum.clips == 0 ? 1 : 0;
 }
 

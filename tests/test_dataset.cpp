@@ -1,5 +1,8 @@
 // Dataset building without the shared data: discovery, splits, mirroring, windows, alignment, loading.
 #include <catch2/catch.hpp>
+
+#include <algorithm>
+#include <cmath>
 #include <fstream>
 #include <functional>
 #include <nlohmann/json.hpp>
@@ -38,7 +41,8 @@ core::SmplMotion synthetic_motion(int frames, double fps, double heading_rad, do
     local[core::kLElbow] = core::rot_y(0.6 + 0.2 * std::sin(w * s));
     local[core::kRElbow] = core::rot_y(-0.6 - 0.2 * std::sin(w * s));
     local[core::kNeck] = core::rot_y(0.3 * std::sin(0.5 * w * s));
-    const Vec3 pelvis = core::rot_y(heading_rad) * Vec3(0.3, 0, 1.2 * s) + Vec3(0.5, 0.95 + 0.02 * std::sin(2 * w * s), -1.0);
+    const Vec3 pelvis =
+        core::rot_y(heading_rad) * Vec3(0.3, 0, 1.2 * s) + Vec3(0.5, 0.95 + 0.02 * std::sin(2 * w * s), -1.0);
     const auto fk = core::smpl_forward_kinematics(local, pelvis);
     for (int j = 0; j < core::kBodyJoints; ++j) {
       m.joints.at(t, j) = fk.p_world_m[j];
@@ -268,7 +272,8 @@ TEST_CASE("a clip rotated by any heading gives the same normalised window", "[da
     const auto& b = built[k].train;
     REQUIRE(b.windows == a.windows);
     double fmax = 0, jmax = 0, imax = 0;
-    for (size_t i = 0; i < a.features.size(); ++i) fmax = std::max(fmax, double(std::abs(a.features[i] - b.features[i])));
+    for (size_t i = 0; i < a.features.size(); ++i)
+      fmax = std::max(fmax, double(std::abs(a.features[i] - b.features[i])));
     for (size_t i = 0; i < a.joints.size(); ++i) jmax = std::max(jmax, double(std::abs(a.joints[i] - b.joints[i])));
     for (size_t i = 0; i < a.imu.size(); ++i) imax = std::max(imax, double(std::abs(a.imu[i] - b.imu[i])));
     INFO("heading case " << k);
@@ -297,6 +302,62 @@ TEST_CASE("a failing clip is reported and skipped, the build goes on", "[dataset
   bool named = false;
   for (const auto& n : sum.notes) named |= n.find("64_02.amc:12: bad number") != std::string::npos;
   CHECK(named);
+}
+
+TEST_CASE("windows with a non-finite value are left out, counted per clip and named in the notes", "[dataset]") {
+  const auto dir = test::temp_dir("nan_src");
+  touch(dir / "cmu/64/64.asf");
+  touch(dir / "cmu/64/64_01.amc");
+  touch(dir / "cmu/64/64_02.amc");
+  const auto out = test::temp_dir("nan_out");
+  auto loader = [](const dataset::SourceFile& f) {
+    dataset::LoadedClip c;
+    c.motion = synthetic_motion(1200, 120.0, 0.0);  // 300 frames at 30 fps: 8 windows of 150 at stride 20
+    c.description = "walk";
+    // A NaN knee near the end of the second clip (a bad number in its source): only the windows over it go.
+    if (f.path.find("64_02") != std::string::npos) {
+      for (int t = 1120; t < 1124; ++t) {
+        c.motion.joints.at(t, core::kLKnee) = Vec3::Constant(std::nan(""));
+        c.motion.rot(t, core::kLKnee) = Mat3::Constant(std::nan(""));
+      }
+    }
+    return c;
+  };
+  std::vector<std::string> lines;
+  const auto sum = dataset::build_dataset(small_options(out, {dir.string()}), loader,
+                                          [&](const std::string& l) { lines.push_back(l); });
+  CHECK(sum.clips == 2);
+  REQUIRE(sum.windows_dropped > 0);
+  bool noted = false;
+  for (const auto& n : sum.notes)
+    noted |= n.find("64_02.amc: " + std::to_string(sum.windows_dropped) + " window(s) dropped: non-finite values in") !=
+                 std::string::npos &&
+             n.find("source motion") != std::string::npos;
+  CHECK(noted);
+  bool printed = false;
+  for (const auto& l : lines) printed |= l.find("note: ") == 0 && l.find("64_02.amc") != std::string::npos;
+  CHECK(printed);
+  const auto manifest = nlohmann::json::parse(std::ifstream(out / "manifest.json"));
+  CHECK(manifest["build"]["windows_dropped"] == sum.windows_dropped);
+  long kept_02 = 0, kept_01 = 0;
+  for (const auto& c : manifest["clips"]) {
+    const bool second = c["source"].get<std::string>().find("64_02") != std::string::npos;
+    (second ? kept_02 : kept_01) = c["windows"].get<long>();
+    CHECK(c.contains("windows_dropped") == second);
+  }
+  CHECK(kept_02 > 0);                               // the windows before the NaN are kept...
+  CHECK(kept_02 + sum.windows_dropped == kept_01);  // ...and only the ones over it dropped
+  const auto ds = dataset::load_dataset(out.string());
+  auto finite = [](const std::vector<float>& v) {
+    return std::all_of(v.begin(), v.end(), [](float x) { return std::isfinite(x); });
+  };
+  for (const auto* split : {&ds.train, &ds.val}) {
+    CHECK(finite(split->features));
+    CHECK(finite(split->joints));
+    CHECK(finite(split->imu));
+    CHECK(finite(split->imu_noisy));
+  }
+  CHECK(std::all_of(ds.std.begin(), ds.std.end(), [](float x) { return std::isfinite(x) && x > 0; }));
 }
 
 TEST_CASE("speed copies replay training clips slower or faster; evaluation clips stay as recorded", "[dataset]") {
@@ -350,7 +411,8 @@ TEST_CASE("speed copies replay training clips slower or faster; evaluation clips
   const float* J05 = d.train.window_joints(w05);
   double pose_err = 0;
   for (int t = 0; t < 70; ++t)
-    for (int k = 0; k < 22 * 3; ++k) pose_err = std::max<double>(pose_err, std::abs(J1[t * 66 + k] - J05[2 * t * 66 + k]));
+    for (int k = 0; k < 22 * 3; ++k)
+      pose_err = std::max<double>(pose_err, std::abs(J1[t * 66 + k] - J05[2 * t * 66 + k]));
   CHECK(pose_err < 0.01);
   double a1 = 0, a05 = 0;
   const float* I1 = d.train.window_imu(w1, false);

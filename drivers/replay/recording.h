@@ -134,8 +134,7 @@ struct ReadReport {
 // (those end the read, described in report()). Only failing to open, or a file that is not a
 // recording at all (bad magic, unknown major version, too short), throws RecordingError. In salvage
 // mode a damaged file header (magic, CRC, truncation) is not fatal while an intact chunk can be found
-// after it: the 32-byte header is the one part of a file the writer never rewrites, so a bit flipped
-// there must not cost every chunk behind it.
+// after it: one bit flipped in the first 32 bytes must not cost every intact chunk behind them.
 class RecordingReader {
  public:
   explicit RecordingReader(const std::string& path, ReaderOptions opt = {});

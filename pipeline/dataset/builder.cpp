@@ -1,8 +1,8 @@
 // Dataset building: import, retarget, synthesise IMUs, resample, window, align, featurise, write.
 #include "pipeline/dataset/builder.h"
 
-#include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
+#include <nlohmann/json.hpp>
 
 #include <chrono>
 #include <cmath>
@@ -57,8 +57,21 @@ struct ClipResult {
   double source_fps = 0;
   std::string description, text;
   std::vector<Window> windows;
+  int windows_dropped = 0;   // held a non-finite value (NaN or inf in the source, or degenerate geometry)
+  std::string dropped_what;  // which arrays, for the note: "source motion; imu, imu_noisy"
   double min_bone_len_m = 0, max_bone_var_m = 0;
+
+  void note_dropped(const std::string& what) {
+    ++windows_dropped;
+    if (dropped_what.find(what) == std::string::npos) dropped_what += (dropped_what.empty() ? "" : "; ") + what;
+  }
 };
+
+bool all_finite(const std::vector<float>& v) {
+  for (float x : v)
+    if (!std::isfinite(x)) return false;
+  return true;
+}
 
 void pack_imu(const imu::ImuTracks& tracks, const features::CanonicalTransform& tf, int start, int frames,
               std::vector<float>& out) {
@@ -78,15 +91,25 @@ void pack_imu(const imu::ImuTracks& tracks, const features::CanonicalTransform& 
   }
 }
 
-void cut_windows(const core::SmplMotion& m30, const imu::ImuTracks& clean30, const imu::ImuTracks* noisy30,
-                 int window, int stride, bool mirrored, double speed, const features::FeatureExtractor& extractor,
-                 std::vector<Window>& out) {
+void cut_windows(const core::SmplMotion& m30, const imu::ImuTracks& clean30, const imu::ImuTracks* noisy30, int window,
+                 int stride, bool mirrored, double speed, const features::FeatureExtractor& extractor,
+                 ClipResult& out) {
   const int total = std::min(m30.frames(), clean30.frames);
   const int rows = ((window - 1) / kFeatureRowsMultiple) * kFeatureRowsMultiple;
   for (int s = 0; s + window <= total; s += stride) {
     core::JointSeq w(window, core::kBodyJoints);
-    for (int t = 0; t < window; ++t)
-      for (int j = 0; j < core::kBodyJoints; ++j) w.at(t, j) = m30.joints.at(s + t, j);
+    bool source_finite = true;
+    for (int t = 0; t < window; ++t) {
+      for (int j = 0; j < core::kBodyJoints; ++j) {
+        w.at(t, j) = m30.joints.at(s + t, j);
+        source_finite &= w.at(t, j).allFinite() && (m30.R_world_bone.empty() || m30.rot(s + t, j).allFinite());
+      }
+    }
+    // Checked before featurising: the uniform-skeleton fit can turn a NaN position into finite nonsense.
+    if (!source_finite) {
+      out.note_dropped("source motion");
+      continue;
+    }
     const features::Extraction ex = extractor.extract(w);
     Window win;
     win.start = s;
@@ -97,12 +120,23 @@ void cut_windows(const core::SmplMotion& m30, const imu::ImuTracks& clean30, con
     for (int t = 0; t < rows; ++t)
       for (int j = 0; j < kJoints; ++j)
         for (int i = 0; i < 3; ++i)
-          win.joints[(static_cast<size_t>(t) * kJoints + j) * 3 + i] = static_cast<float>(ex.canonical.joints.at(t, j)[i]);
+          win.joints[(static_cast<size_t>(t) * kJoints + j) * 3 + i] =
+              static_cast<float>(ex.canonical.joints.at(t, j)[i]);
     pack_imu(clean30, ex.canonical.transform, s, rows, win.imu);
     if (noisy30) pack_imu(*noisy30, ex.canonical.transform, s, rows, win.imu_noisy);
-    bool finite = true;
-    for (float v : win.features) finite &= std::isfinite(v);
-    if (finite) out.push_back(std::move(win));
+    // A window with a NaN would poison the feature statistics and every batch it lands in: left out, and
+    // counted in the clip's entry and the build notes so the source can be fixed.
+    std::string bad;
+    const std::pair<const char*, const std::vector<float>*> arrays[] = {
+        {"features", &win.features}, {"joints", &win.joints}, {"imu", &win.imu}, {"imu_noisy", &win.imu_noisy}};
+    for (const auto& [name, values] : arrays) {
+      if (!all_finite(*values)) bad += std::string(bad.empty() ? "" : ", ") + name;
+    }
+    if (bad.empty()) {
+      out.windows.push_back(std::move(win));
+    } else {
+      out.note_dropped(bad);
+    }
   }
 }
 
@@ -147,8 +181,7 @@ ClipResult process_clip(const SourceFile& file, size_t index, const BuildOptions
           noisy30 = imu::resample(noisy, o.fps);
         }
         if (v == 0 && (si == 0 || speeds[si] == 1.0)) r.frames = m30.frames();  // as recorded, where built
-        cut_windows(m30, clean30, noisy30 ? &*noisy30 : nullptr, o.window, stride, v == 1, speeds[si], extractor,
-                    r.windows);
+        cut_windows(m30, clean30, noisy30 ? &*noisy30 : nullptr, o.window, stride, v == 1, speeds[si], extractor, r);
       }
     }
     r.ok = true;
@@ -188,8 +221,8 @@ class SplitWriter {
     joints_.close();
     imu_.close();
     if (noisy_) imu_noisy_.close();
-    json j = {{"clip", clip_}, {"description", description_}, {"subject", subject_}, {"start", start_},
-              {"mirrored", mirrored_}, {"speed", speed_}};
+    json j = {{"clip", clip_},   {"description", description_}, {"subject", subject_},
+              {"start", start_}, {"mirrored", mirrored_},       {"speed", speed_}};
     std::ofstream(dir_ / "windows.json") << j.dump() << "\n";
   }
 
@@ -211,7 +244,8 @@ json split_entry(const SplitWriter& w, int frames, bool noisy) {
   json files = {{"features", {{"file", "features.f32"}, {"shape", {w.windows(), frames, kFeatureDim}}}},
                 {"joints", {{"file", "joints.f32"}, {"shape", {w.windows(), frames, kJoints, 3}}}},
                 {"imu", {{"file", "imu.f32"}, {"shape", {w.windows(), frames, kImuLocations, kImuValues}}}}};
-  if (noisy) files["imu_noisy"] = {{"file", "imu_noisy.f32"}, {"shape", {w.windows(), frames, kImuLocations, kImuValues}}};
+  if (noisy)
+    files["imu_noisy"] = {{"file", "imu_noisy.f32"}, {"shape", {w.windows(), frames, kImuLocations, kImuValues}}};
   return {{"windows", w.windows()}, {"files", files}};
 }
 
@@ -300,9 +334,20 @@ BuildSummary build_dataset(const BuildOptions& o, const ClipLoader& loader, cons
           stats.add(fs_rows);
         }
       }
-      clips.push_back({{"source", f.path}, {"format", format_name(f.format)}, {"corpus", f.corpus},
-                       {"subject", f.subject}, {"split", f.split}, {"source_fps", r.source_fps},
-                       {"frames", r.frames}, {"description", it->second}, {"windows", r.windows.size()}});
+      json clip = {{"source", f.path},           {"format", format_name(f.format)},
+                   {"corpus", f.corpus},         {"subject", f.subject},
+                   {"split", f.split},           {"source_fps", r.source_fps},
+                   {"frames", r.frames},         {"description", it->second},
+                   {"windows", r.windows.size()}};
+      if (r.windows_dropped > 0) {
+        clip["windows_dropped"] = r.windows_dropped;
+        sum.windows_dropped += r.windows_dropped;
+        const std::string note = f.path + ": " + std::to_string(r.windows_dropped) +
+                                 " window(s) dropped: non-finite values in " + r.dropped_what;
+        sum.notes.push_back(note);
+        say("note: " + note);
+      }
+      clips.push_back(std::move(clip));
       ++sum.clips;
       const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       const double eta = el / static_cast<double>(i + 1) * static_cast<double>(files.size() - i - 1);
@@ -334,23 +379,35 @@ BuildSummary build_dataset(const BuildOptions& o, const ClipLoader& loader, cons
       {"feature_definition", "HumanML3D 263-d (process_file, uniform skeleton on), ../shared/notes/humanml3d.md"},
       {"foot_contact_threshold_m2", features::kDefaultContactThreshold_m2},
       {"foot_contact_note", "HumanML3D's 20 fps threshold kept at 30 fps, as the Ego4o code does"},
-      {"alignment", "per window: floor to y=0, first-frame root to x=z=0, first-frame facing to +Z; "
-                    "applied to joints, IMU accelerations and rotations together"},
-      {"imu_layout", "per location H, LW, RW, LP, RP: free acceleration world m/s^2 (3), R_world_sensor row-major (9); "
-                     "absent = zeros"},
+      {"alignment",
+       "per window: floor to y=0, first-frame root to x=z=0, first-frame facing to +Z; "
+       "applied to joints, IMU accelerations and rotations together"},
+      {"imu_layout",
+       "per location H, LW, RW, LP, RP: free acceleration world m/s^2 (3), R_world_sensor row-major (9); "
+       "absent = zeros"},
       {"mirror", o.mirror},
       {"speeds", o.speeds},
       {"device_rate_hz", o.device_rate_hz},
       {"noise", noise_json(o.noise ? o.noise_config : imu::NoiseConfig::off())},
       {"seed", o.seed},
-      {"split", {{"by", split.by}, {"val_subjects", split.val_subjects}, {"val_fraction", split.val_fraction},
-                 {"eval_only_corpora", split.eval_only_corpora}}},
-      {"stats", {{"mean", st.mean}, {"std", st.std}, {"rows", stats.rows()},
-                 {"pooling", "HumanML3D per-group mean of per-dimension std, no feat_bias"}}},
+      {"split",
+       {{"by", split.by},
+        {"val_subjects", split.val_subjects},
+        {"val_fraction", split.val_fraction},
+        {"eval_only_corpora", split.eval_only_corpora}}},
+      {"stats",
+       {{"mean", st.mean},
+        {"std", st.std},
+        {"rows", stats.rows()},
+        {"pooling", "HumanML3D per-group mean of per-dimension std, no feat_bias"}}},
       {"descriptions", descriptions},
       {"clips", clips},
       {"splits", {{"train", split_entry(train, rows, o.noise)}, {"val", split_entry(val, rows, o.noise)}}},
-      {"build", {{"seconds", sum.seconds}, {"clips_failed", sum.clips_failed}, {"notes", sum.notes}}}};
+      {"build",
+       {{"seconds", sum.seconds},
+        {"clips_failed", sum.clips_failed},
+        {"windows_dropped", sum.windows_dropped},
+        {"notes", sum.notes}}}};
   std::ofstream(out / "manifest.json") << manifest.dump(1) << "\n";
   return sum;
 }

@@ -15,12 +15,12 @@ struct BuildOptions {
   std::vector<std::string> inputs;
   std::string out_dir;
   double fps = 30.0;
-  int window = 150;       // frames; features drop one and are cut to a multiple of 4 (150 -> 148)
-  int stride = 30;        // training windows start every `stride` frames
-  int val_stride = 0;     // evaluation windows; 0 = non-overlapping (= window)
+  int window = 150;              // frames; features drop one and are cut to a multiple of 4 (150 -> 148)
+  int stride = 30;               // training windows start every `stride` frames
+  int val_stride = 0;            // evaluation windows; 0 = non-overlapping (= window)
   double device_rate_hz = 60.0;  // the simulated sensors' sample rate, where the noise model applies
-  bool noise = true;      // also write noise-augmented IMUs (imu_noisy.f32); clean IMUs are always written
-  bool mirror = true;     // add mirrored copies of training clips (never of evaluation clips)
+  bool noise = true;             // also write noise-augmented IMUs (imu_noisy.f32); clean IMUs are always written
+  bool mirror = true;            // add mirrored copies of training clips (never of evaluation clips)
   // Playback-speed copies of training clips (never of evaluation clips): the motion is replayed s times faster
   // (s < 1: slower) and its IMUs are synthesised from the replayed motion, so accelerations scale with s^2.
   // {1.0} = no augmentation. Each copy is also mirrored when `mirror` is on.
@@ -48,6 +48,7 @@ struct BuildSummary {
   int clips_failed = 0;
   long train_windows = 0;
   long val_windows = 0;
+  long windows_dropped = 0;  // windows left out for a non-finite value (each named in notes)
   double seconds = 0;
   std::vector<std::string> notes;
 };
