@@ -54,7 +54,7 @@ publish:
   wait_for_subscribers: 0  # start the drivers only after this many subscriptions arrived (slow joiners) ...
   wait_timeout_s: 10       # ... or after this long
   max_request_bytes: 65536 # larger control requests are answered with an error (counted)
-  control_timeout_s: 2.0   # a command the pipeline has not taken by then is answered "busy"
+  control_timeout_s: 2.0   # a command the pipeline has not taken by then is withdrawn and answered "busy"
 
 record:                    # docs/RECORDING.md
   path: ""                 # non-empty: record every raw input from the start (`ego4o record --out` sets it)

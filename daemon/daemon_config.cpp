@@ -10,6 +10,7 @@
 
 #include "pipeline/core/config.h"
 #include "pipeline/core/imu_location.h"
+#include "pipeline/core/utf8.h"
 
 namespace ego4o::daemon {
 
@@ -37,6 +38,8 @@ DaemonConfig parse(core::ConfigReader r) {
           fmt::format("must be one of {}", fmt::join(kLogLevels, ", ")));
   r.get("description", c.description);
   r.check(c.description.size() <= 4096, "description", "must be at most 4096 bytes (as set_description over the control socket)");
+  // It goes out in every Status, whose readers refuse a string that is not UTF-8 (a Latin-1 file, say).
+  r.check(core::is_valid_utf8(c.description), "description", "must be UTF-8 text");
 
   auto m = r.child("model");
   m.get("dir", c.model.dir);
@@ -141,6 +144,10 @@ DaemonConfig parse(core::ConfigReader r) {
   auto rec = r.child("record");
   rec.get("path", c.record.path);
   rec.get("dir", c.record.dir);
+  for (const auto& [key, value] : {std::pair{"path", &c.record.path}, std::pair{"dir", &c.record.dir}}) {
+    rec.check(core::is_valid_utf8(*value) && value->find('\0') == std::string::npos, key,
+              "must be UTF-8 text without NUL bytes (it is a file name, shown in Status.recording)");
+  }
   rec.get("queue_capacity", c.record.queue_capacity);
   rec.check(c.record.queue_capacity >= 16 && c.record.queue_capacity <= (1 << 22), "queue_capacity",
             "must be in [16, 4194304]");

@@ -74,7 +74,7 @@ struct PublishSection {
   int wait_for_subscribers = 0;      // start the drivers only after this many subscriptions arrived ...
   double wait_timeout_s = 10.0;      // ... or this long passed
   int max_request_bytes = 65536;     // larger control requests are answered with an error (counted)
-  double control_timeout_s = 2.0;    // a command the pipeline has not taken by then is answered "busy"
+  double control_timeout_s = 2.0;    // a command the pipeline has not taken by then is withdrawn, answered "busy"
 };
 
 // Recording (docs/RECORDING.md): what `start_recording` and `ego4o record` write.

@@ -20,6 +20,7 @@ ego4o_add_test(test_metrics LABEL unit LIBS ego4o_core)
 ego4o_add_test(test_clock LABEL unit LIBS ego4o_core)
 ego4o_add_test(test_config LABEL unit LIBS ego4o_daemon_lib)
 ego4o_add_test(test_npy LABEL unit LIBS ego4o_core)
+ego4o_add_test(test_utf8 LABEL unit LIBS ego4o_core)
 
 # Each module's tests live in their own list, so modules grow independently.
 foreach(m mocap features imu dataset model encoder stream drivers daemon)

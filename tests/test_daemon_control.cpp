@@ -116,6 +116,29 @@ TEST_CASE("a refused command is ok = false with the handler's reason", "[daemon]
   CHECK(d.counters().parse_errors == 0);
 }
 
+TEST_CASE("a handler's error that is not UTF-8 still gives a reply every client can parse", "[daemon][control]") {
+  FakeHandler h;
+  h.fail_with = "cannot record: /data/caf\xe9/x.e4rec: No such file or directory";  // a Latin-1 directory name
+  ControlDispatcher d(h, 65536);
+  v1::Request r;
+  r.mutable_start_recording()->set_path("/data/x.e4rec");
+  const auto rep = handle(d, r);  // handle() parses the reply bytes, as a client does
+  CHECK_FALSE(rep.ok());
+  CHECK(rep.error() == "cannot record: /data/caf\xef\xbf\xbd/x.e4rec: No such file or directory");
+}
+
+TEST_CASE("a recording path holding a NUL byte is a bad argument, never passed on", "[daemon][control]") {
+  FakeHandler h;
+  ControlDispatcher d(h, 65536);
+  v1::Request r;
+  r.mutable_start_recording()->set_path(std::string("/tmp/a.e4rec\0/etc/passwd", 24));
+  const auto rep = handle(d, r);
+  CHECK_FALSE(rep.ok());
+  CHECK_THAT(rep.error(), Catch::Contains("NUL"));
+  CHECK(h.calls.empty());
+  CHECK(d.counters().bad_argument == 1);
+}
+
 TEST_CASE("malformed messages are answered and counted by kind, never passed on", "[daemon][control]") {
   FakeHandler h;
   ControlDispatcher d(h, 1024);

@@ -248,7 +248,8 @@ TEST_CASE("deterministic runs and their replays agree, and start_recording mid-r
   CHECK(imu > 5 * 60 / 2);  // ~0.8 s of 5 sensors at 60 Hz
 }
 
-TEST_CASE("a damaged set_active_sensors record in a recording is skipped and counted, the valid ones applied",
+TEST_CASE("damaged set_active_sensors and description records in a recording are skipped and counted, the valid "
+          "ones applied",
           "[daemon][integration][replay]") {
   zmq::context_t ctx(1);
   const auto dir = test::daemon_temp_dir("daemon_replay_bad_mask");
@@ -256,7 +257,8 @@ TEST_CASE("a damaged set_active_sensors record in a recording is skipped and cou
   const Run a = run_daemon(ctx, live_yaml(rec, "      speed: 0\n      duration_s: 3\n", true), false, std::nullopt);
   REQUIRE(a.result.exit_code == 0);
 
-  // The same recording with four mask records after its 200th sample: three damaged, one valid (LW + RW + LP).
+  // The same recording with four mask records after its 200th sample: three damaged, one valid (LW + RW + LP);
+  // then three descriptions: over 4096 bytes, Latin-1 (not UTF-8, which would make every Status unparseable), valid.
   const std::string bad = (dir / "bad-mask.e4rec").string();
   {
     replay::RecordingReader r(rec);
@@ -267,6 +269,8 @@ TEST_CASE("a damaged set_active_sensors record in a recording is skipped and cou
         w.write(*s);
         if (++samples == 200) {
           for (const char* text : {"99", "12abc", "", "14"}) w.write_event(s->host_t_ns, "set_active_sensors", text);
+          for (const std::string text : {std::string(5000, 'a'), std::string("caf\xe9"), std::string("a person waves")})
+            w.write_description(s->host_t_ns, text);
         }
       } else if (auto* t = std::get_if<replay::TextRecord>(&*x)) {
         w.write_text(t->type, t->host_t_ns, t->kind, t->text);
@@ -280,7 +284,8 @@ TEST_CASE("a damaged set_active_sensors record in a recording is skipped and cou
   CHECK(b.result.exit_code == 0);
   CHECK_THAT(b.result.reason, Catch::Contains("finished"));
   REQUIRE_FALSE(b.statuses.empty());
-  CHECK(test::error_count(b.statuses.back(), "driver_parse_error") == 3);
+  CHECK(test::error_count(b.statuses.back(), "driver_parse_error") == 5);
+  CHECK(b.statuses.back().description() == "a person waves");
   const auto& poses = b.poses;
   REQUIRE_FALSE(poses.empty());
   bool applied = false;

@@ -7,6 +7,8 @@
 #include <sys/socket.h>
 
 #include <algorithm>
+#include <filesystem>
+#include <functional>
 #include <iostream>
 #include <random>
 
@@ -73,15 +75,16 @@ std::unique_ptr<stream::PoseEstimator> make_failing(const stream::EstimatorSpec&
   return std::make_unique<FailingEstimator>();
 }
 
-// The head sensor at 60 Hz on this machine's clock for 2.5 s, as a device would stamp it, except that sample 30
-// (0.5 s in) is stamped an hour ahead: a driver bug or a corrupt device clock.
-class FutureStampSource final : public drivers::ImuSource {
+// The head sensor at 60 Hz on this machine's clock for 2.5 s, as a device would stamp it, each sample passed
+// through `edit` first: a driver bug or a corrupt device clock or counter.
+class ScriptedSource final : public drivers::ImuSource {
  public:
   static constexpr int kSamples = 150;
-  static constexpr int kBad = 30;
+  using Edit = std::function<void(int k, stream::ImuSample& s)>;
 
-  ~FutureStampSource() override { stop(); }
-  std::string name() const override { return "future-stamp"; }
+  ScriptedSource(std::string name, Edit edit) : name_(std::move(name)), edit_(std::move(edit)) {}
+  ~ScriptedSource() override { stop(); }
+  std::string name() const override { return name_; }
   std::vector<drivers::ImuSensorInfo> sensors() const override { return {{core::ImuLocation::H, 7, 60.0}}; }
   void start(drivers::SampleSink& sink) override {
     thread_ = std::jthread([this, &sink](std::stop_token stop) {
@@ -90,10 +93,11 @@ class FutureStampSource final : public drivers::ImuSource {
         s.location = core::ImuLocation::H;
         s.sensor_id = 7;
         s.seq = static_cast<uint64_t>(k);
-        s.host_t_ns = core::now_ns() + (k == kBad ? 3600 * core::kNsPerSecond : 0);
+        s.host_t_ns = core::now_ns();
         s.device_t_ns = s.host_t_ns;
         s.acc_mps2 = stream::Vec3(0, 0, 9.81);
         s.q_world_sensor = core::Quat::Identity();
+        edit_(k, s);
         sink.push_imu(s);
         pushed_.fetch_add(1);
         std::this_thread::sleep_for(std::chrono::microseconds(16'667));
@@ -116,6 +120,8 @@ class FutureStampSource final : public drivers::ImuSource {
   drivers::DriverStats stats() const override { return {pushed_.load(), 0, 0, 0, 0}; }
 
  private:
+  std::string name_;
+  Edit edit_;
   std::atomic<uint64_t> pushed_{0};
   std::atomic<bool> finished_{false};
   std::jthread thread_;  // last: joined before the members it uses go
@@ -345,7 +351,10 @@ TEST_CASE("a sample stamped far in the future is refused and counted, and the po
   zmq::context_t ctx(1);
   auto opt = DaemonThread::options(
       test::daemon_yaml("  status_period_s: 0.5\n  wait_for_subscribers: 1\n  wait_timeout_s: 5\n", ""));
-  opt.extra_sources.push_back(std::make_unique<FutureStampSource>());
+  // Sample 30 (0.5 s in) is stamped an hour ahead.
+  opt.extra_sources.push_back(std::make_unique<ScriptedSource>("future-stamp", [](int k, stream::ImuSample& s) {
+    if (k == 30) s.host_t_ns += 3600 * core::kNsPerSecond;
+  }));
   DaemonThread d(std::move(opt));
   Subscriber sub(ctx, d.pub());
   REQUIRE(d.wait_done(15.0));
@@ -363,4 +372,86 @@ TEST_CASE("a sample stamped far in the future is refused and counted, and the po
   const auto ahead = std::count_if(poses.begin(), poses.end(), [&](const v1::Pose& p) { return p.frame_t_ns() > done_ns; });
   CHECK(ahead == 0);
   CHECK(test::error_count(statuses.back(), "late_samples") == 0);
+}
+
+TEST_CASE("a sequence number that jumps by billions is counted as one counter reset, not as lost samples",
+          "[daemon][integration]") {
+  zmq::context_t ctx(1);
+  auto opt = DaemonThread::options(
+      test::daemon_yaml("  status_period_s: 0.5\n  wait_for_subscribers: 1\n  wait_timeout_s: 5\n", ""));
+  // From sample 50 on the counter restarts near 2^62 (a device reset, or a damaged field); sample 100 is lost.
+  opt.extra_sources.push_back(std::make_unique<ScriptedSource>("seq-reset", [](int k, stream::ImuSample& s) {
+    if (k >= 50) s.seq = (uint64_t{1} << 62) + static_cast<uint64_t>(k) + (k > 100 ? 1 : 0);
+  }));
+  DaemonThread d(std::move(opt));
+  Subscriber sub(ctx, d.pub());
+  REQUIRE(d.wait_done(15.0));
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  sub.stop();
+  const auto statuses = sub.decoded<v1::Status>("status");
+  REQUIRE_FALSE(statuses.empty());
+  CHECK(test::error_count(statuses.back(), "seq_reset") == 1);
+  REQUIRE(statuses.back().sensors_size() > 0);
+  uint64_t gaps = 0;
+  for (const auto& x : statuses.back().sensors()) gaps += x.seq_gaps();
+  CHECK(gaps == 1);  // the one lost sample, counted from the new numbering
+}
+
+namespace {
+
+// The kinematic estimator held at its first step until the test opens the gate: with stream.deterministic
+// the full inference queue then blocks the pipeline thread, which stops taking commands.
+std::atomic<bool> g_gate_open{true};
+
+class GatedEstimator final : public stream::PoseEstimator {
+ public:
+  std::string name() const override { return "gated"; }
+  std::vector<stream::PoseFrame> push_step(const stream::TokenStep& step) override {
+    while (!g_gate_open.load()) std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    return inner_.push_step(step);
+  }
+  void reset() override { inner_.reset(); }
+
+ private:
+  stream::KinematicEstimator inner_;
+};
+
+std::unique_ptr<stream::PoseEstimator> make_gated(const stream::EstimatorSpec&) {
+  return std::make_unique<GatedEstimator>();
+}
+
+}  // namespace
+
+TEST_CASE("a command answered busy was withdrawn: it does not run once the pipeline moves again",
+          "[daemon][integration]") {
+  zmq::context_t ctx(1);
+  const auto dir = test::daemon_temp_dir("daemon_busy_withdrawn");
+  const std::string rec = (dir / "late.e4rec").string();
+  g_gate_open = false;
+  auto opt = DaemonThread::options(test::daemon_yaml(
+      "  control_timeout_s: 0.3\n",
+      "stream:\n  deterministic: true\n  inference_queue: 1\n"
+      "imu:\n  - driver: sim\n    options:\n      speed: 1\n"));
+  opt.estimators.add("kinematic", make_gated, "the kinematic estimator, held until the test says go");
+  DaemonThread d(std::move(opt), 60.0);
+  test::ControlClient ctl(ctx, d.ctl());
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));  // the pipeline is stuck behind the estimator by now
+  v1::Request r;
+  r.set_id(1);
+  r.mutable_start_recording()->set_path(rec);
+  const auto busy = ctl.request(r);
+  REQUIRE(busy);
+  CHECK_FALSE(busy->ok());
+  CHECK_THAT(busy->error(), Catch::Contains("busy") && Catch::Contains("will not run"));
+  g_gate_open = true;
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));  // the pipeline runs its queued commands now
+  v1::Request st;
+  st.set_id(2);
+  st.mutable_status();
+  const auto after = ctl.request(st);
+  REQUIRE(after);
+  CHECK(after->ok());
+  CHECK_FALSE(after->status().recording().active());
+  CHECK_FALSE(std::filesystem::exists(rec));
+  CHECK(d.stop("test end").exit_code == 0);
 }

@@ -6,6 +6,7 @@
 #include <zmq.hpp>
 
 #include "daemon/runtime/zmq_util.h"
+#include "pipeline/core/utf8.h"
 #include "proto/topics.h"
 
 namespace ego4o::runtime {
@@ -18,7 +19,7 @@ v1::Reply ControlDispatcher::error_reply(uint64_t id, std::string error, std::at
   v1::Reply r;
   r.set_id(id);
   r.set_ok(false);
-  r.set_error(std::move(error));
+  r.set_error(core::to_valid_utf8(error));  // errors quote paths and OS messages
   return finish(std::move(r));
 }
 
@@ -70,6 +71,9 @@ v1::Reply ControlDispatcher::execute(const v1::Request& req) {
         if (req.start_recording().path().size() > kMaxPathBytes) {
           return error_reply(id, "start_recording: path longer than 4096 bytes", bad_argument_);
         }
+        if (req.start_recording().path().find('\0') != std::string::npos) {  // fopen would cut the path there
+          return error_reply(id, "start_recording: path holds a NUL byte", bad_argument_);
+        }
         err = handler_.start_recording(req.start_recording().path());
         break;
       case v1::Request::kStopRecording:
@@ -106,7 +110,7 @@ v1::Reply ControlDispatcher::execute(const v1::Request& req) {
     ok_.fetch_add(1, std::memory_order_relaxed);
   } else {
     r.set_ok(false);
-    r.set_error(err);
+    r.set_error(core::to_valid_utf8(err));
     failed_.fetch_add(1, std::memory_order_relaxed);
   }
   return finish(std::move(r));
@@ -178,11 +182,18 @@ void ControlServer::run(std::stop_token st) {
     if (items[1].revents & ZMQ_POLLIN) monitor.drain();
     if (!(items[0].revents & ZMQ_POLLIN)) continue;
     std::vector<zmq::message_t> parts;
+    size_t frames_dropped = 0;
     while (true) {  // one whole message: ZeroMQ delivers all frames of a multipart message at once
       zmq::message_t m;
       if (!s_->router.recv(m, zmq::recv_flags::dontwait)) break;
       const bool more = m.more();
-      parts.push_back(std::move(m));
+      // A well-formed request is an identity, a few routing frames, a delimiter and one body frame. The
+      // rest of a longer message is received and freed at once rather than held.
+      if (parts.size() < kMaxFrames) {
+        parts.push_back(std::move(m));
+      } else {
+        ++frames_dropped;
+      }
       if (!more) break;
     }
     if (parts.empty()) continue;
@@ -196,6 +207,7 @@ void ControlServer::run(std::stop_token st) {
     }
     std::vector<std::string_view> frames;
     for (size_t i = body; i < parts.size(); ++i) frames.emplace_back(parts[i].data<char>(), parts[i].size());
+    if (frames_dropped > 0) frames.resize(std::max<size_t>(frames.size(), 2));  // wrong parts, whatever is left
     const std::string reply = dispatcher_.handle(frames);
     bool sent = true;
     for (size_t i = 0; i < body && sent; ++i) {

@@ -98,6 +98,7 @@ class ControlServer {
   bool failed() const { return failed_.load(std::memory_order_acquire); }
 
  private:
+  static constexpr size_t kMaxFrames = 16;  // frames of one message kept for the envelope and the body
   void run(std::stop_token st);
   struct Sockets;
   std::unique_ptr<Sockets> s_;

@@ -7,6 +7,7 @@
 
 #include "daemon/runtime/config_map.h"
 #include "pipeline/core/skeleton.h"
+#include "pipeline/core/utf8.h"
 
 namespace ego4o::runtime {
 
@@ -91,7 +92,7 @@ v1::Event make_event(v1::EventKind kind, int64_t t_ns, std::string message, std:
   v1::Event e;
   e.set_t_ns(t_ns);
   e.set_kind(kind);
-  e.set_message(std::move(message));
+  e.set_message(core::to_valid_utf8(message));  // driver texts hold file paths and foreign bytes
   if (location) e.set_location(to_wire(*location));
   return e;
 }

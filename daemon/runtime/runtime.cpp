@@ -17,6 +17,7 @@
 #include "drivers/registry.h"
 #include "pipeline/core/clock.h"
 #include "pipeline/core/config.h"
+#include "pipeline/core/utf8.h"
 #include "proto/topics.h"
 
 namespace ego4o::runtime {
@@ -31,6 +32,11 @@ constexpr auto kPipelineWait =
 // sample late and stop the poses for that hour. Real stamps lag their arrival (core::DeviceClockMapper), and
 // the sim's stamp noise stays below half a sample period.
 constexpr int64_t kMaxFutureStampNs = core::kNsPerSecond;
+
+// A sequence number this far from the last one, either way, is a counter that restarted (a device
+// reset, a second driver instance) or a damaged field, not lost samples: counted as seq_reset and
+// followed from there. 65536 samples is 11 minutes at 100 Hz, beyond any gap a ring could produce.
+constexpr uint64_t kSeqResetJump = 1u << 16;
 
 std::string loc_code(int i) { return std::string(core::kImuLocationCodes[i]); }
 
@@ -56,6 +62,10 @@ struct Runtime::Command {
   std::string text;
   uint32_t mask = 0;
   std::promise<std::string> done;  // the error, empty on success
+  // Who owns the command: the pipeline takes it (kQueued -> kTaken) or the control thread withdraws it
+  // after its timeout (kQueued -> kWithdrawn), never both, so a client told "busy" knows it did not run.
+  enum State : int { kQueued, kTaken, kWithdrawn };
+  std::atomic<int> state{kQueued};
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -259,13 +269,18 @@ void Runtime::shutdown_in_order(const std::string& reason) {
 std::string Runtime::submit(std::shared_ptr<Command> c) {
   auto fut = c->done.get_future();
   if (stopping_.load() || input_done_.load()) return "the daemon is shutting down";
-  if (!commands_.try_push(c)) return "busy: too many commands queued";
+  if (!commands_.try_push(c)) return commands_.closed() ? "the daemon is shutting down" : "busy: too many commands queued";
   sink_->wake();
   const auto timeout = std::chrono::nanoseconds(core::s_to_ns(cfg_.publish.control_timeout_s));
-  if (fut.wait_for(timeout) != std::future_status::ready) {
-    return "busy: the pipeline did not take the command within publish.control_timeout_s (it may still run)";
+  if (fut.wait_for(timeout) == std::future_status::ready) return fut.get();
+  int queued = Command::kQueued;
+  if (c->state.compare_exchange_strong(queued, Command::kWithdrawn)) {
+    return "busy: the pipeline did not take the command within publish.control_timeout_s; it was withdrawn "
+           "and will not run";
   }
-  return fut.get();
+  // Taken just now: it is running, and a command is short (at most a recording's open or close).
+  if (fut.wait_for(timeout) == std::future_status::ready) return fut.get();
+  return "busy: the command is running but did not finish within publish.control_timeout_s";
 }
 
 std::string Runtime::calibrate() {
@@ -406,6 +421,8 @@ std::string Runtime::apply(Command& c) {
 
 void Runtime::run_commands() {
   while (auto c = commands_.try_pop()) {
+    int queued = Command::kQueued;
+    if (!(*c)->state.compare_exchange_strong(queued, Command::kTaken)) continue;  // withdrawn: its client was told
     std::string err;
     try {
       err = apply(**c);
@@ -422,6 +439,14 @@ void Runtime::run_commands() {
 void Runtime::apply_recorded_text(const drivers::DriverEvent& e) {
   const auto type = static_cast<replay::RecordType>(e.record_type);
   if (type == replay::RecordType::kDescription) {
+    // The live paths (config, set_description) refuse these, and a replayed one must not reach every Status.
+    if (e.text.size() > ControlDispatcher::kMaxDescriptionBytes || !core::is_valid_utf8(e.text)) {
+      ++work_.recorded_bad_records;
+      spdlog::warn("{}: description record of {} bytes at t={} ns is {}; skipped (counted as driver_parse_error)",
+                   e.source, e.text.size(), e.host_t_ns,
+                   e.text.size() > ControlDispatcher::kMaxDescriptionBytes ? "over 4096 bytes" : "not UTF-8");
+      return;
+    }
     apply_description(e.text, true);
   } else if (type == replay::RecordType::kEvent) {
     if (e.kind == "calibrate") {
@@ -509,7 +534,16 @@ void Runtime::handle_batch(std::vector<IngestItem>& batch, bool last) {
         continue;
       }
       auto& sb = work_.sensors[i];
-      if (last_seq_[i] && s->seq > *last_seq_[i] + 1) sb.seq_gaps += s->seq - *last_seq_[i] - 1;
+      if (last_seq_[i] && (s->seq > *last_seq_[i] + kSeqResetJump || s->seq + kSeqResetJump < *last_seq_[i])) {
+        if (work_.seq_resets++ == 0) {
+          spdlog::warn("{}: sequence number jumped from {} to {}: taken as a counter reset (seq_reset), not as "
+                       "lost samples; further ones are only counted",
+                       loc_code(i), *last_seq_[i], s->seq);
+        }
+        last_seq_[i] = s->seq;
+      } else if (last_seq_[i] && s->seq > *last_seq_[i] + 1) {
+        sb.seq_gaps += s->seq - *last_seq_[i] - 1;
+      }
       if (!last_seq_[i] || s->seq > *last_seq_[i]) last_seq_[i] = s->seq;
       sb.seen = true;
       sb.sensor_id = s->sensor_id;
@@ -601,6 +635,9 @@ void Runtime::pipeline_loop() {
   close_recording("daemon stopping");
   update_board();
   inference_queue_.close();
+  // Closed first, so a command submitted from now on is refused at once, not answered "busy" after
+  // publish.control_timeout_s (which would also hold up the control thread's stop).
+  commands_.close();
   while (auto c = commands_.try_pop()) (*c)->done.set_value("the daemon is shutting down");
 }
 
@@ -700,7 +737,7 @@ v1::Status Runtime::build_status(bool close_period) {
     auto* s = st.add_sensors();
     s->set_location(to_wire(static_cast<core::ImuLocation>(i)));
     s->set_sensor_id(sb.sensor_id);
-    s->set_driver(sb.driver);
+    s->set_driver(core::to_valid_utf8(sb.driver));
     s->set_present(sb.present);
     s->set_calibrated(sb.calibrated);
     s->set_rate_hz(rates[i]);
@@ -725,7 +762,7 @@ v1::Status Runtime::build_status(bool close_period) {
     rec->set_active(static_cast<bool>(r));
     if (r) {
       const auto rs = r->stats();
-      rec->set_path(rs.path);
+      rec->set_path(core::to_valid_utf8(rs.path));
       rec->set_bytes(rs.bytes);
       rec->set_records(rs.records);
       rec->set_started_t_ns(rs.started_t_ns);
@@ -755,6 +792,7 @@ v1::Status Runtime::build_status(bool close_period) {
   add_error(st, "late_samples", b.late);
   add_error(st, "invalid_sample", ing.invalid);
   add_error(st, "future_sample", b.future_samples);
+  add_error(st, "seq_reset", b.seq_resets);
   uint64_t drv_drops = 0, drv_parse = 0;
   for (const auto& s : imu_sources_) {
     const auto d = s->stats();
@@ -771,7 +809,7 @@ v1::Status Runtime::build_status(bool close_period) {
   add_error(st, "driver_error", b.driver_errors);
   st.set_calibration(b.calibration);
   st.set_calibration_progress(b.calibration_progress);
-  st.set_description(b.description);
+  st.set_description(core::to_valid_utf8(b.description));  // every source is checked; this is the backstop
   st.set_poses_published(pub.delivered[0]);
   st.set_publish_drops(pub.refused);
   return st;

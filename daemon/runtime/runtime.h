@@ -116,6 +116,7 @@ class Runtime final : private ControlHandler {
     uint64_t frames = 0, steps = 0, frames_skipped = 0, frames_on_silence = 0, frames_discarded = 0, late = 0;
     uint64_t driver_errors = 0, end_of_streams = 0;
     uint64_t future_samples = 0;        // live stamps too far ahead of the host clock: refused (runtime.cpp)
+    uint64_t seq_resets = 0;            // sequence numbers that jumped by more than kSeqResetJump (runtime.cpp)
     uint64_t recorded_bad_records = 0;  // replayed text records that could not be applied
   };
 

@@ -6,6 +6,7 @@ add_library(ego4o_core STATIC
   config.cpp
   npy.cpp
   paths.cpp
+  utf8.cpp
 )
 target_include_directories(ego4o_core PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(ego4o_core PUBLIC Eigen3::Eigen yaml-cpp spdlog::spdlog)
