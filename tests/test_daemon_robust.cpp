@@ -156,6 +156,12 @@ TEST_CASE("malformed requests and socket garbage are answered or dropped, counte
   REQUIRE(rep);
   CHECK_FALSE(rep->ok());
   CHECK_THAT(rep->error(), Catch::Contains("one frame"));
+  // Past the 16 frames the server keeps (the rest freed as they arrive): still one reply, and the envelope
+  // (kept first) still routes it back.
+  rep = ctl.send_frames(std::vector<std::string>(40, test::status_request().SerializeAsString()));
+  REQUIRE(rep);
+  CHECK_FALSE(rep->ok());
+  CHECK_THAT(rep->error(), Catch::Contains("one frame"));
   v1::Request big;
   big.set_id(77);
   big.mutable_set_description()->set_text(std::string(3000, 'z'));
@@ -219,7 +225,7 @@ TEST_CASE("malformed requests and socket garbage are answered or dropped, counte
   const auto& st = rep->status();
   CHECK(test::error_count(st, "control_parse_error") >= 2);
   // >=: noise taken for a ZMTP 1.0 peer may add a few messages of its own.
-  CHECK(test::error_count(st, "control_wrong_parts") >= 1);
+  CHECK(test::error_count(st, "control_wrong_parts") >= 2);
   CHECK(test::error_count(st, "control_oversized") >= 1);
   CHECK(test::error_count(st, "control_empty_command") >= 2);
   CHECK(test::error_count(st, "control_bad_argument") >= 1);
