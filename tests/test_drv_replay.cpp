@@ -73,6 +73,19 @@ std::vector<uint64_t> write_recording(const fs::path& p, int n, size_t per_chunk
   return ends;
 }
 
+// XORs the byte at `offset` of the file with `mask`, in place.
+void flip_bits(const fs::path& p, uint64_t offset, uint8_t mask) {
+  std::fstream f(p, std::ios::in | std::ios::out | std::ios::binary);
+  const auto at = static_cast<std::streamoff>(offset);
+  f.seekg(at);
+  char c = 0;
+  f.read(&c, 1);
+  c = static_cast<char>(c ^ static_cast<char>(mask));
+  f.seekp(at);
+  f.write(&c, 1);
+  REQUIRE(f.good());
+}
+
 ReplayConfig config(const fs::path& p, double speed) {
   ReplayConfig c;
   c.path = p.string();
@@ -281,16 +294,8 @@ TEST_CASE("a corrupt chunk mid-file is counted when the replay reaches it, not a
   const auto p = dir / "a.e4rec";
   const auto ends = write_recording(p, 1000, 100);
   REQUIRE(ends.size() > 6);
-  {  // One flipped byte inside the second chunk of records (ends[0] is the file header): its checksum fails.
-    std::fstream f(p, std::ios::in | std::ios::out | std::ios::binary);
-    const auto at = static_cast<std::streamoff>((ends[1] + ends[2]) / 2);
-    f.seekg(at);
-    char c = 0;
-    f.read(&c, 1);
-    c = static_cast<char>(c ^ 0x5a);
-    f.seekp(at);
-    f.write(&c, 1);
-  }
+  // One flipped byte inside the second chunk of records (ends[0] is the file header): its checksum fails.
+  flip_bits(p, (ends[1] + ends[2]) / 2, 0x5a);
   auto cfg = config(p, 0);
   cfg.skip_corrupt_chunks = true;
   ReplaySource src(cfg);
@@ -319,15 +324,7 @@ TEST_CASE("salvage replays every sample behind a damaged file header and reports
   const auto dir = test::temp_dir("drv_replay_bad_header");
   const auto p = dir / "a.e4rec";
   write_recording(p, 500, 100);
-  {  // One flipped bit in the header's start time: its CRC fails.
-    std::fstream f(p, std::ios::in | std::ios::out | std::ios::binary);
-    f.seekg(20);
-    char c = 0;
-    f.read(&c, 1);
-    c = static_cast<char>(c ^ 0x04);
-    f.seekp(20);
-    f.write(&c, 1);
-  }
+  flip_bits(p, 20, 0x04);  // one bit of the header's start time: its CRC fails
   CHECK_THROWS_WITH(ReplaySource(config(p, 0)), Catch::Contains("corrupt"));
   auto cfg = config(p, 0);
   cfg.skip_corrupt_chunks = true;

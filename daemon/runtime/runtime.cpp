@@ -440,11 +440,11 @@ void Runtime::apply_recorded_text(const drivers::DriverEvent& e) {
   const auto type = static_cast<replay::RecordType>(e.record_type);
   if (type == replay::RecordType::kDescription) {
     // The live paths (config, set_description) refuse these, and a replayed one must not reach every Status.
-    if (e.text.size() > ControlDispatcher::kMaxDescriptionBytes || !core::is_valid_utf8(e.text)) {
+    const bool too_long = e.text.size() > ControlDispatcher::kMaxDescriptionBytes;
+    if (too_long || !core::is_valid_utf8(e.text)) {
       ++work_.recorded_bad_records;
       spdlog::warn("{}: description record of {} bytes at t={} ns is {}; skipped (counted as driver_parse_error)",
-                   e.source, e.text.size(), e.host_t_ns,
-                   e.text.size() > ControlDispatcher::kMaxDescriptionBytes ? "over 4096 bytes" : "not UTF-8");
+                   e.source, e.text.size(), e.host_t_ns, too_long ? "over 4096 bytes" : "not UTF-8");
       return;
     }
     apply_description(e.text, true);
