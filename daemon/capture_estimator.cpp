@@ -17,8 +17,8 @@ constexpr int kValuesPerFrame = 9;  // acc 3 + 6D rows 6, per slot (tokenizer la
 constexpr float kAccScale = 30.0f;  // the token holds acc / 30 (conventions.md)
 
 // Joints whose bone direction fixes their global rotation: joint -> the child it points at.
-constexpr std::array<int, core::kBodyJoints> kPrimaryChild = {-1, 4, 5, 6, 7, 8, 9, 10, 11, 12, -1, -1,
-                                                              15, 16, 17, -1, 18, 19, 20, 21, -1, -1};
+constexpr std::array<int, core::kBodyJoints> kPrimaryChild = {-1, 4,  5,  6,  7,  8,  9,  10, 11, 12, -1,
+                                                              -1, 15, 16, 17, -1, 18, 19, 20, 21, -1, -1};
 
 }  // namespace
 
@@ -150,13 +150,11 @@ std::vector<stream::PoseFrame> CaptureEstimator::push_step(const stream::TokenSt
   const auto prev = history_.find(first_new - 1);
   if (spec_.incremental && n >= 2 && prev != history_.end()) {
     // The newest 4 frames and the one before them; heading and root continue from that frame's.
-    const auto tail = capture::predict_features_tail(*model_, imu, active, kFramesPerStep + 1,
-                                                     decoding_);
+    const auto tail = capture::predict_features_tail(*model_, imu, active, kFramesPerStep + 1, decoding_);
     continue_root_path((tail * model_->std + model_->mean).squeeze(0), prev->second.ric_heading_rad,
                        prev->second.root_m, joints, heading);
   } else {
-    const auto feats =
-        capture::predict_features(*model_, imu, active, decoding_);
+    const auto feats = capture::predict_features(*model_, imu, active, decoding_);
     const auto denorm = (feats * model_->std + model_->mean);
     const auto jt = model::recover_from_ric(denorm).squeeze(0).contiguous();
     auto j_a = jt.accessor<float, 3>();

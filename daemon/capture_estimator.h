@@ -13,7 +13,7 @@
 namespace ego4o::capture {
 struct CaptureModel;
 enum class CodeDecoding;  // pipeline/capture/capture_model.h
-}
+}  // namespace ego4o::capture
 
 namespace ego4o::daemon {
 
@@ -75,6 +75,7 @@ double facing_yaw(const std::array<core::Vec3, core::kBodyJoints>& p);
 
 // SMPL-22 local rotations from joint positions by swing-only inverse kinematics against the SMPL rest
 // pose (no twist: positions do not carry it); the pelvis takes the facing yaw.
-std::array<core::Quat, core::kBodyJoints> local_rotations_from_joints(const std::array<core::Vec3, core::kBodyJoints>& p);
+std::array<core::Quat, core::kBodyJoints> local_rotations_from_joints(
+    const std::array<core::Vec3, core::kBodyJoints>& p);
 
 }  // namespace ego4o::daemon

@@ -75,7 +75,7 @@ double peak_rss_mb() {
 struct BenchModel {
   std::string dir;  // a model directory the daemon can load
   std::string weights;
-  fs::path temp;    // removed at the end when we wrote it
+  fs::path temp;  // removed at the end when we wrote it
 };
 
 BenchModel prepare_model(const BenchArgs& a) {
@@ -198,8 +198,7 @@ nlohmann::json compute_bench(const BenchModel& bm, const BenchArgs& a, std::stri
       "  naive        mean {:.3f}  p50 {:.3f}  p99 {:.3f}  max {:.3f} ms   (whole window decoded)\n"
       "  speedup {:.2f}x; local pose incremental vs naive while the window grows: max difference {:.2e} m\n",
       pi.count, spec.window_tokens, a.threads, ti.mean_ms, pi.p50_ms, pi.p99_ms, pi.max_ms, tn.mean_ms, pn.p50_ms,
-      pn.p99_ms, pn.max_ms,
-      j["speedup_vs_naive"].get<double>(), max_diff_m);
+      pn.p99_ms, pn.max_ms, j["speedup_vs_naive"].get<double>(), max_diff_m);
   return j;
 }
 

@@ -49,7 +49,8 @@ int run_doctor(int threads) {
   std::cout << "libtorch:        " << TORCH_VERSION << "\n";
   const std::string cfg = at::show_config();
   const auto pos = cfg.find("BLAS_INFO=");
-  std::cout << "BLAS (build):    " << (pos == std::string::npos ? "unknown" : cfg.substr(pos + 10, cfg.find(',', pos) - pos - 10)) << "\n";
+  std::cout << "BLAS (build):    "
+            << (pos == std::string::npos ? "unknown" : cfg.substr(pos + 10, cfg.find(',', pos) - pos - 10)) << "\n";
   const auto libs = loaded_blas_libraries();
   std::cout << "BLAS (loaded):   ";
   if (libs.empty()) std::cout << "none mapped";
@@ -64,7 +65,8 @@ int run_doctor(int threads) {
   zmq_version(&major, &minor, &patch);
   std::cout << "ZeroMQ:          " << major << "." << minor << "." << patch << "\n";
   const auto data = core::find_shared_data();
-  std::cout << "shared data:     " << (data ? *data + " (present)" : std::string("absent (../shared/data not found; set EGO4O_DATA)")) << "\n";
+  std::cout << "shared data:     "
+            << (data ? *data + " (present)" : std::string("absent (../shared/data not found; set EGO4O_DATA)")) << "\n";
   const auto unpacked = core::find_unpacked_data();
   std::cout << "unpacked data:   " << (unpacked ? *unpacked : std::string("absent (run: make data)")) << "\n";
   return 0;

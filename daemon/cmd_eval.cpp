@@ -44,8 +44,8 @@ int run_recon(const EvalArgs& a) {
   opt.max_windows = a.max_windows;
   opt.dump_dir = a.dump;
   opt.continuous_latents = a.continuous;
-  const auto rep = capture::evaluate_reconstruction(*vq.model, vq.mean, vq.std, pick_split(d, a.split), d.descriptions,
-                                                    d.fps, opt);
+  const auto rep =
+      capture::evaluate_reconstruction(*vq.model, vq.mean, vq.std, pick_split(d, a.split), d.descriptions, d.fps, opt);
   std::cout << rep.to_markdown();
   write_json(a.json, rep.to_json());
   return 0;
@@ -86,8 +86,9 @@ void add_eval_command(CLI::App& app, int& rc) {
   auto args = std::make_shared<EvalArgs>();
   auto* recon = ev->add_subcommand("recon", "VQ-VAE reconstruction accuracy, overall and per description");
   common_options(recon, *args);
-  recon->add_flag("--continuous", args->continuous,
-                  "Diagnostic: decode the continuous latents, bypassing the quantiser (the codebook's share of the error)");
+  recon->add_flag(
+      "--continuous", args->continuous,
+      "Diagnostic: decode the continuous latents, bypassing the quantiser (the codebook's share of the error)");
   recon->callback([args, &rc] { rc = run_recon(*args); });
   auto* cap = ev->add_subcommand("capture", "Capture accuracy per IMU setup (the seed's Table 5 layout)");
   common_options(cap, *args);

@@ -12,9 +12,9 @@
 #include "pipeline/capture/capture_model.h"
 #include "pipeline/capture/train_capture.h"
 #include "pipeline/dataset/dataset.h"
-#include "pipeline/model/vqvae_io.h"
 #include "pipeline/model/vqvae.h"
 #include "pipeline/model/vqvae_config.h"
+#include "pipeline/model/vqvae_io.h"
 #include "pipeline/model/vqvae_train.h"
 
 namespace ego4o::daemon {
@@ -23,7 +23,7 @@ namespace {
 
 struct TrainArgs {
   std::string config, data, out, vqvae;
-  std::string init;  // vqvae: warm-start weights
+  std::string init;                     // vqvae: warm-start weights
   std::vector<std::string> extra_data;  // encoder, baseline: more training windows
   bool resume = false;
   int stop_at_step = 0;
@@ -101,7 +101,9 @@ void add_train_command(CLI::App& app, int& rc) {
   vq->add_option("--config", args->config, "Model preset, e.g. configs/model/vqvae-cpu.yaml")
       ->required()
       ->check(CLI::ExistingFile);
-  vq->add_option("--data", args->data, "Dataset folder (ego4o dataset build)")->required()->check(CLI::ExistingDirectory);
+  vq->add_option("--data", args->data, "Dataset folder (ego4o dataset build)")
+      ->required()
+      ->check(CLI::ExistingDirectory);
   vq->add_option("--out", args->out, "Model directory to write")->required();
   vq->add_flag("--resume", args->resume, "Continue from MODEL_DIR/checkpoint");
   vq->add_option("--stop-at-step", args->stop_at_step, "Checkpoint and stop at this step (resume later)");

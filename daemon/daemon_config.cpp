@@ -37,7 +37,8 @@ DaemonConfig parse(core::ConfigReader r) {
   r.check(std::find(kLogLevels.begin(), kLogLevels.end(), c.log_level) != kLogLevels.end(), "log_level",
           fmt::format("must be one of {}", fmt::join(kLogLevels, ", ")));
   r.get("description", c.description);
-  r.check(c.description.size() <= 4096, "description", "must be at most 4096 bytes (as set_description over the control socket)");
+  r.check(c.description.size() <= 4096, "description",
+          "must be at most 4096 bytes (as set_description over the control socket)");
   // It goes out in every Status, whose readers refuse a string that is not UTF-8 (a Latin-1 file, say).
   r.check(core::is_valid_utf8(c.description), "description", "must be UTF-8 text");
 
@@ -60,7 +61,8 @@ DaemonConfig parse(core::ConfigReader r) {
   s.get("stale_after_s", c.stream.stale_after_s);
   s.check(c.stream.stale_after_s > 0, "stale_after_s", "must be > 0");
   s.get("ring_capacity", c.stream.ring_capacity);
-  s.check(c.stream.ring_capacity >= 16 && c.stream.ring_capacity <= (1 << 20), "ring_capacity", "must be in [16, 1048576]");
+  s.check(c.stream.ring_capacity >= 16 && c.stream.ring_capacity <= (1 << 20), "ring_capacity",
+          "must be in [16, 1048576]");
   s.check(c.stream.stale_after_s <= 60, "stale_after_s", "must be <= 60");
   s.check(c.stream.model_rate_hz == static_cast<int>(c.stream.model_rate_hz), "model_rate_hz",
           "must be a whole number of frames per second (the resampler's grid is k / rate)");
@@ -87,7 +89,8 @@ DaemonConfig parse(core::ConfigReader r) {
     k.check(cal.orientation_spread_max_rad > 0, "orientation_spread_max_rad", "must be > 0");
     k.get("required", cal.required);
     for (const auto& code : cal.required) {
-      k.check(core::parse_imu_location(code).has_value(), "required", "unknown location '" + code + "' (H, LW, RW, LP, RP)");
+      k.check(core::parse_imu_location(code).has_value(), "required",
+              "unknown location '" + code + "' (H, LW, RW, LP, RP)");
     }
     k.get("timeout_s", cal.timeout_s);
     k.check(cal.timeout_s > 0 && cal.timeout_s <= 3600, "timeout_s", "must be in (0, 3600]");
@@ -98,7 +101,8 @@ DaemonConfig parse(core::ConfigReader r) {
                 (cal.device_world_up.size() == 3 && std::isfinite(cal.device_world_up[0]) &&
                  std::isfinite(cal.device_world_up[1]) && std::isfinite(cal.device_world_up[2]) &&
                  cal.device_world_up[0] * cal.device_world_up[0] + cal.device_world_up[1] * cal.device_world_up[1] +
-                         cal.device_world_up[2] * cal.device_world_up[2] > 1e-12),
+                         cal.device_world_up[2] * cal.device_world_up[2] >
+                     1e-12),
             "device_world_up", "must be empty or a finite, non-zero [x, y, z]");
     k.get("snap_up_to_axis_deg", cal.snap_up_to_axis_deg);
     k.check(cal.snap_up_to_axis_deg >= 0 && cal.snap_up_to_axis_deg < 45, "snap_up_to_axis_deg", "must be in [0, 45)");

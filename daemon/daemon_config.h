@@ -9,9 +9,9 @@
 namespace ego4o::daemon {
 
 struct DriverEntry {
-  std::string driver;   // name in the driver registry (drivers/registry.h)
-  YAML::Node options;   // driver-specific block, validated by the driver's own config loader
-  int line = 0;         // where it was declared, for the driver's error messages
+  std::string driver;  // name in the driver registry (drivers/registry.h)
+  YAML::Node options;  // driver-specific block, validated by the driver's own config loader
+  int line = 0;        // where it was declared, for the driver's error messages
 };
 
 struct ModelSection {
@@ -30,29 +30,29 @@ struct ModelSection {
 
 // The calibration pose and stillness thresholds (stream::CalibrationConfig, imu-synthesis.md §5).
 struct CalibrationSection {
-  std::string pose = "tpose";                 // tpose | npose (arms down)
-  double window_s = 3.0;                      // still this long
-  double acc_std_max_mps2 = 0.25;             // per-axis std over the window
-  double gyro_max_radps = 0.2;                // peak |gyro| over the window
-  double orientation_spread_max_rad = 0.05;   // max angle of any sample from the window mean
-  std::vector<std::string> required;          // location codes that must be present (empty: any present)
-  double timeout_s = 30.0;                    // a requested calibration fails after this long
-  std::string heading_sensor = "H";           // whose forward axis fixes the heading
-  std::vector<double> device_world_up;        // [x, y, z] of the device world's up; empty: from gravity
+  std::string pose = "tpose";                // tpose | npose (arms down)
+  double window_s = 3.0;                     // still this long
+  double acc_std_max_mps2 = 0.25;            // per-axis std over the window
+  double gyro_max_radps = 0.2;               // peak |gyro| over the window
+  double orientation_spread_max_rad = 0.05;  // max angle of any sample from the window mean
+  std::vector<std::string> required;         // location codes that must be present (empty: any present)
+  double timeout_s = 30.0;                   // a requested calibration fails after this long
+  std::string heading_sensor = "H";          // whose forward axis fixes the heading
+  std::vector<double> device_world_up;       // [x, y, z] of the device world's up; empty: from gravity
   double snap_up_to_axis_deg = 5.0;
   bool remove_acc_bias = true;
   double gravity_mps2 = 9.81;
-  bool at_start = true;                       // wait for the pose as soon as the daemon starts
+  bool at_start = true;  // wait for the pose as soon as the daemon starts
 };
 
 struct StreamSection {
-  double model_rate_hz = 30.0;   // the model's frame rate (conventions.md)
-  int window_tokens = 37;        // token steps in the sliding window (148 frames)
-  double stale_after_s = 0.5;    // a sensor silent for longer is masked out
-  int ring_capacity = 1024;      // samples per sensor ring buffer
-  double max_latency_s = 0.1;    // a frame is emitted at the latest this long after its time (Resampler)
-  int max_backlog_frames = 90;   // the resampler skips older frames beyond this backlog (counted)
-  int inference_queue = 16;      // token steps queued for the inference thread
+  double model_rate_hz = 30.0;  // the model's frame rate (conventions.md)
+  int window_tokens = 37;       // token steps in the sliding window (148 frames)
+  double stale_after_s = 0.5;   // a sensor silent for longer is masked out
+  int ring_capacity = 1024;     // samples per sensor ring buffer
+  double max_latency_s = 0.1;   // a frame is emitted at the latest this long after its time (Resampler)
+  int max_backlog_frames = 90;  // the resampler skips older frames beyond this backlog (counted)
+  int inference_queue = 16;     // token steps queued for the inference thread
   // true: lossless and clock-free, so the output is a function of the input samples only: rings,
   // the inference queue and the recording queue block the producer instead of dropping, and the
   // resampler follows the data clock only (no wall-clock silence fallback). `ego4o replay` and
@@ -64,27 +64,28 @@ struct StreamSection {
 struct PublishSection {
   std::string pub_endpoint = "tcp://127.0.0.1:5555";
   std::string control_endpoint = "tcp://127.0.0.1:5556";
-  int send_hwm = 1000;         // messages queued per subscriber before ZeroMQ drops
+  int send_hwm = 1000;  // messages queued per subscriber before ZeroMQ drops
   double status_period_s = 1.0;
   bool publish_imu = false;
-  int num_joints = 22;               // 22 or 24 (hands copied from the wrists) local rotations per pose
-  int queue_capacity = 4096;         // messages queued for the publisher thread (drop-oldest, counted)
-  bool nodrop = false;               // ZMQ_XPUB_NODROP: a full subscriber makes sends fail (counted) instead of silent per-subscriber drops
-  int linger_ms = 100;               // PUB close waits at most this long for queued messages (control: 0)
-  int wait_for_subscribers = 0;      // start the drivers only after this many subscriptions arrived ...
-  double wait_timeout_s = 10.0;      // ... or this long passed
-  int max_request_bytes = 65536;     // larger control requests are answered with an error (counted)
-  double control_timeout_s = 2.0;    // a command the pipeline has not taken by then is withdrawn, answered "busy"
+  int num_joints = 22;        // 22 or 24 (hands copied from the wrists) local rotations per pose
+  int queue_capacity = 4096;  // messages queued for the publisher thread (drop-oldest, counted)
+  bool nodrop =
+      false;  // ZMQ_XPUB_NODROP: a full subscriber makes sends fail (counted) instead of silent per-subscriber drops
+  int linger_ms = 100;             // PUB close waits at most this long for queued messages (control: 0)
+  int wait_for_subscribers = 0;    // start the drivers only after this many subscriptions arrived ...
+  double wait_timeout_s = 10.0;    // ... or this long passed
+  int max_request_bytes = 65536;   // larger control requests are answered with an error (counted)
+  double control_timeout_s = 2.0;  // a command the pipeline has not taken by then is withdrawn, answered "busy"
 };
 
 // Recording (docs/RECORDING.md): what `start_recording` and `ego4o record` write.
 struct RecordSection {
-  std::string path;                  // non-empty: record from the start of `serve` into this file
-  std::string dir = "recordings";    // where start_recording with an empty path puts a timestamped file
-  int queue_capacity = 16384;        // records queued for the writer thread (drop-newest counted; blocks when deterministic)
+  std::string path;                // non-empty: record from the start of `serve` into this file
+  std::string dir = "recordings";  // where start_recording with an empty path puts a timestamped file
+  int queue_capacity = 16384;  // records queued for the writer thread (drop-newest counted; blocks when deterministic)
   double flush_interval_s = 0.5;
   int flush_records = 1000;
-  bool sync = false;                 // fdatasync each chunk (survives power loss)
+  bool sync = false;  // fdatasync each chunk (survives power loss)
 };
 
 // The values of log_level and `serve --log-level` (spdlog's names; spdlog reads any other name as "off").
@@ -100,7 +101,7 @@ struct DaemonConfig {
   std::vector<DriverEntry> camera;
   std::string description;  // initial motion description text
   RecordSection record;
-  std::string yaml_text;    // the configuration text as loaded (written into recordings)
+  std::string yaml_text;  // the configuration text as loaded (written into recordings)
 };
 
 // Throws core::ConfigError naming file, line and key.

@@ -139,10 +139,10 @@ TEST_CASE("the incremental root path continues recover_from_ric from the previou
   // 5 frames that turn (f0 = half the yaw increment) and move (f1, f2 planar velocity), with a pose (ric).
   auto gen = at::detail::createCPUGenerator(21);
   auto f = 0.1 * torch::randn({5, 263}, gen);
-  f.select(1, 0).fill_(0.05);             // 0.1 rad of yaw per frame
-  f.select(1, 1).fill_(0.02);             // 2 cm per frame sideways ...
-  f.select(1, 2).fill_(0.04);             // ... and 4 cm forwards, in the heading frame
-  f.select(1, 3).fill_(0.9);              // root height
+  f.select(1, 0).fill_(0.05);                   // 0.1 rad of yaw per frame
+  f.select(1, 1).fill_(0.02);                   // 2 cm per frame sideways ...
+  f.select(1, 2).fill_(0.04);                   // ... and 4 cm forwards, in the heading frame
+  f.select(1, 3).fill_(0.9);                    // root height
   const auto rec = model::recover_from_ric(f);  // frame 0 at the origin with heading 0
   auto ra = rec.accessor<float, 3>();
   const double h_prev = 0.7;

@@ -136,7 +136,8 @@ TEST_CASE("runtime keys are validated with file, line and key", "[daemon][config
   CHECK_THAT(err("publish:\n  status_period_s: .inf\n"), Catch::Contains("publish.status_period_s"));
   CHECK_THAT(err("stream:\n  ring_capacity: 2000000\n"), Catch::Contains("stream.ring_capacity"));
   CHECK_THAT(err("record:\n  flush_interval_s: .nan\n"), Catch::Contains("record.flush_interval_s"));
-  CHECK_THAT(err("description: " + std::string(5000, 'a') + "\n"), Catch::Contains("t.yaml:1") && Catch::Contains("description"));
+  CHECK_THAT(err("description: " + std::string(5000, 'a') + "\n"),
+             Catch::Contains("t.yaml:1") && Catch::Contains("description"));
   // Text that goes out in Status must be UTF-8 (a Latin-1 config file), and a file name must not hold a NUL.
   CHECK_THAT(err("description: caf\xe9 au lait\n"),
              Catch::Contains("t.yaml:1") && Catch::Contains("description") && Catch::Contains("UTF-8"));
@@ -144,7 +145,7 @@ TEST_CASE("runtime keys are validated with file, line and key", "[daemon][config
   CHECK_THAT(err("record:\n  dir: /data/caf\xe9\n"), Catch::Contains("t.yaml:2") && Catch::Contains("record.dir"));
   CHECK_THAT(err("record:\n  path: \"/tmp/a\\0b.e4rec\"\n"), Catch::Contains("record.path") && Catch::Contains("NUL"));
   CHECK_THAT(err("log_level: INFO\n"), Catch::Contains("t.yaml:1") && Catch::Contains("log_level") &&
-                                          Catch::Contains("must be one of trace, debug, info, warn, error, off"));
+                                           Catch::Contains("must be one of trace, debug, info, warn, error, off"));
   CHECK(err("publish:\n  nodrop: true\n  wait_for_subscribers: 2\n") == "no error");
 }
 

@@ -248,9 +248,10 @@ TEST_CASE("deterministic runs and their replays agree, and start_recording mid-r
   CHECK(imu > 5 * 60 / 2);  // ~0.8 s of 5 sensors at 60 Hz
 }
 
-TEST_CASE("damaged set_active_sensors and description records in a recording are skipped and counted, the valid "
-          "ones applied",
-          "[daemon][integration][replay]") {
+TEST_CASE(
+    "damaged set_active_sensors and description records in a recording are skipped and counted, the valid "
+    "ones applied",
+    "[daemon][integration][replay]") {
   zmq::context_t ctx(1);
   const auto dir = test::daemon_temp_dir("daemon_replay_bad_mask");
   const std::string rec = (dir / "clean.e4rec").string();

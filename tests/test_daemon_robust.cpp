@@ -323,7 +323,8 @@ TEST_CASE("two drivers claiming one location are refused at startup, naming both
                     Catch::Contains("imu[1]") && Catch::Contains("location H is already read by imu[0] (sim)"));
 }
 
-TEST_CASE("a bad driver option is refused at startup, naming the entry's key in the daemon config", "[daemon][integration]") {
+TEST_CASE("a bad driver option is refused at startup, naming the entry's key in the daemon config",
+          "[daemon][integration]") {
   const std::string yaml = test::daemon_yaml("",
                                              "imu:\n"
                                              "  - driver: sim\n"
@@ -331,7 +332,8 @@ TEST_CASE("a bad driver option is refused at startup, naming the entry's key in 
                                              "  - driver: sim\n"
                                              "    options: {locations: [LW], rate_hz: 0}\n");
   auto opt = DaemonThread::options(yaml);
-  CHECK_THROWS_WITH(runtime::Runtime(std::move(opt)), Catch::Contains("key 'imu[1].options.rate_hz' must be in [1, 2000]"));
+  CHECK_THROWS_WITH(runtime::Runtime(std::move(opt)),
+                    Catch::Contains("key 'imu[1].options.rate_hz' must be in [1, 2000]"));
 }
 
 TEST_CASE("a failing runtime thread stops the daemon in order: exit code 1, the recording closed with its footer",
@@ -375,7 +377,8 @@ TEST_CASE("a sample stamped far in the future is refused and counted, and the po
   // every later sample late. Refused, the 2.5 s give about 75 frames, none of them ahead of the wall clock.
   const auto poses = sub.decoded<v1::Pose>("pose");
   CHECK(poses.size() >= 50);
-  const auto ahead = std::count_if(poses.begin(), poses.end(), [&](const v1::Pose& p) { return p.frame_t_ns() > done_ns; });
+  const auto ahead =
+      std::count_if(poses.begin(), poses.end(), [&](const v1::Pose& p) { return p.frame_t_ns() > done_ns; });
   CHECK(ahead == 0);
   CHECK(test::error_count(statuses.back(), "late_samples") == 0);
 }
@@ -434,10 +437,9 @@ TEST_CASE("a command answered busy was withdrawn: it does not run once the pipel
   const auto dir = test::daemon_temp_dir("daemon_busy_withdrawn");
   const std::string rec = (dir / "late.e4rec").string();
   g_gate_open = false;
-  auto opt = DaemonThread::options(test::daemon_yaml(
-      "  control_timeout_s: 0.3\n",
-      "stream:\n  deterministic: true\n  inference_queue: 1\n"
-      "imu:\n  - driver: sim\n    options:\n      speed: 1\n"));
+  auto opt = DaemonThread::options(test::daemon_yaml("  control_timeout_s: 0.3\n",
+                                                     "stream:\n  deterministic: true\n  inference_queue: 1\n"
+                                                     "imu:\n  - driver: sim\n    options:\n      speed: 1\n"));
   opt.estimators.add("kinematic", make_gated, "the kinematic estimator, held until the test says go");
   DaemonThread d(std::move(opt), 60.0);
   test::ControlClient ctl(ctx, d.ctl());

@@ -68,7 +68,8 @@ TEST_CASE("after the first Ctrl-C, a second one kills at once; SIGPIPE is ignore
   CHECK(WTERMSIG(status) == SIGINT);
 }
 
-TEST_CASE("a second SIGTERM or SIGHUP during the stop is answered, not a kill when the waiter goes", "[daemon][signals]") {
+TEST_CASE("a second SIGTERM or SIGHUP during the stop is answered, not a kill when the waiter goes",
+          "[daemon][signals]") {
   const int status = in_child([] {
     ::signal(SIGTERM, SIG_DFL);
     ::signal(SIGHUP, SIG_DFL);

@@ -181,7 +181,8 @@ TEST_CASE("every shared clip: the HumanML3D features recover their joints within
       const double mpjpe_mm = 1000 * mean_m;
       INFO("MPJPE " << mpjpe_mm << " mm, max " << 1000 * max_m << " mm (" << flips << " f0 flips undone)");
       CHECK(mpjpe_mm < 1.0);
-      const double stored_mm = 1000 * joint_error_m(features::recover_from_ric(stored), ex.canonical.joints, rows).first;
+      const double stored_mm =
+          1000 * joint_error_m(features::recover_from_ric(stored), ex.canonical.joints, rows).first;
       if (flips == 0) CHECK(stored_mm == mpjpe_mm);
       if (flips > 0) {
         char line[64];
@@ -196,15 +197,16 @@ TEST_CASE("every shared clip: the HumanML3D features recover their joints within
       worst.add(mpjpe_mm, f.path, s);
     }
   }
-  std::printf("feature round trip: %d clips (%d shorter than one window, taken whole; %d skipped as too short), "
-              "%ld windows, %ld frames at %.0f fps, %.1f s\n"
-              "  joints -> features -> recover_from_ric: mean MPJPE %.2e mm, worst %.2e mm in %s (window at frame %d), "
-              "largest single joint error %.2e mm\n"
-              "  as stored (features.f32): %d windows carry %d f0 sign flips (HumanML3D #156); worst %.1f mm in %s "
-              "(window at frame %d)\n",
-              clips, short_clips, skipped, windows, frames, o.fps, seconds_since(t0), sum_mm / std::max(1L, windows),
-              worst.mm, worst.clip.c_str(), worst.start, worst_max_mm, flipped_windows, flipped_rows, worst_stored.mm,
-              worst_stored.clip.c_str(), worst_stored.start);
+  std::printf(
+      "feature round trip: %d clips (%d shorter than one window, taken whole; %d skipped as too short), "
+      "%ld windows, %ld frames at %.0f fps, %.1f s\n"
+      "  joints -> features -> recover_from_ric: mean MPJPE %.2e mm, worst %.2e mm in %s (window at frame %d), "
+      "largest single joint error %.2e mm\n"
+      "  as stored (features.f32): %d windows carry %d f0 sign flips (HumanML3D #156); worst %.1f mm in %s "
+      "(window at frame %d)\n",
+      clips, short_clips, skipped, windows, frames, o.fps, seconds_since(t0), sum_mm / std::max(1L, windows), worst.mm,
+      worst.clip.c_str(), worst.start, worst_max_mm, flipped_windows, flipped_rows, worst_stored.mm,
+      worst_stored.clip.c_str(), worst_stored.start);
   for (const auto& l : flipped) std::printf("    %s\n", l.c_str());
   WARN("feature round trip on " << clips << " clips (" << skipped << " skipped as too short), " << windows
                                 << " windows: worst MPJPE " << worst.mm << " mm (" << worst.clip << ", window at frame "
@@ -265,11 +267,12 @@ TEST_CASE("CMU 07_03: the synthetic wrist IMU against an independent second diff
     // a 1/30 s step amplifies the markers' ~1 mm jitter 4x more than 1/15 s does (printed, corr ~0.77).
     const double corr = correlation(synth, fd3);
     const double rms_ref = rms(fd3), rms_err = rms_diff(synth, fd3);
-    std::printf("07_03 LW free acceleration, %zu frames at 30 Hz (synth RMS %.3f m/s^2): same 1/15 s span max diff "
-                "%.2e m/s^2; vs 1/10 s second difference corr %.4f, RMS error %.3f m/s^2 (%.1f%% of its RMS %.3f); "
-                "vs 1/30 s: corr %.4f, RMS error %.3f (its RMS %.3f, jitter)\n",
-                synth.size(), rms(synth), same_span_max, corr, rms_err, 100 * rms_err / rms_ref, rms_ref,
-                correlation(synth, fd1), rms_diff(synth, fd1), rms(fd1));
+    std::printf(
+        "07_03 LW free acceleration, %zu frames at 30 Hz (synth RMS %.3f m/s^2): same 1/15 s span max diff "
+        "%.2e m/s^2; vs 1/10 s second difference corr %.4f, RMS error %.3f m/s^2 (%.1f%% of its RMS %.3f); "
+        "vs 1/30 s: corr %.4f, RMS error %.3f (its RMS %.3f, jitter)\n",
+        synth.size(), rms(synth), same_span_max, corr, rms_err, 100 * rms_err / rms_ref, rms_ref,
+        correlation(synth, fd1), rms_diff(synth, fd1), rms(fd1));
     CHECK(rms(synth) > 2.0);  // the wrist really accelerates in a walk, so the comparison means something
     CHECK(same_span_max < 1e-6);
     CHECK(corr > 0.95);
@@ -306,7 +309,9 @@ TEST_CASE("CMU 07_03: the synthetic wrist IMU against an independent second diff
         const float* q = J + (static_cast<size_t>(t) * dataset::kJoints + j) * 3;
         return Vec3(q[0], q[1], q[2]);
       };
-      auto sensor = [&](int t) { return I + (static_cast<size_t>(t) * dataset::kImuLocations + lw_i) * dataset::kImuValues; };
+      auto sensor = [&](int t) {
+        return I + (static_cast<size_t>(t) * dataset::kImuLocations + lw_i) * dataset::kImuValues;
+      };
       auto sensor_R = [&](int t) {
         Mat3 R;
         for (int r = 0; r < 3; ++r)
@@ -331,14 +336,16 @@ TEST_CASE("CMU 07_03: the synthetic wrist IMU against an independent second diff
       }
     }
     const double mean_deg = sum_deg / n;
-    std::printf("07_03 dataset: %lld windows x %d frames: LW axis vs the forearm of joints.f32 mean %.2e deg, max "
-                "%.2e deg; |acc| vs the synthesis max diff %.2e m/s^2\n",
-                static_cast<long long>(d.train.windows), d.train.frames, mean_deg, max_deg, acc_norm_err);
+    std::printf(
+        "07_03 dataset: %lld windows x %d frames: LW axis vs the forearm of joints.f32 mean %.2e deg, max "
+        "%.2e deg; |acc| vs the synthesis max diff %.2e m/s^2\n",
+        static_cast<long long>(d.train.windows), d.train.frames, mean_deg, max_deg, acc_norm_err);
     // joints.f32 is on the uniform (HumanML3D target) skeleton, whose bone lengths and root-path scale are not
     // the subject's; imu.f32 is the subject's. Printed only: how far the two disagree at the synthesis' span.
-    std::printf("07_03 dataset: LW acc of imu.f32 vs the 1/15 s difference of the same site on joints.f32: "
-                "corr %.4f, RMS error %.3f m/s^2 (its RMS %.3f, imu.f32 RMS %.3f)\n",
-                correlation(win_acc, win_fd), rms_diff(win_acc, win_fd), rms(win_fd), rms(win_acc));
+    std::printf(
+        "07_03 dataset: LW acc of imu.f32 vs the 1/15 s difference of the same site on joints.f32: "
+        "corr %.4f, RMS error %.3f m/s^2 (its RMS %.3f, imu.f32 RMS %.3f)\n",
+        correlation(win_acc, win_fd), rms_diff(win_acc, win_fd), rms(win_fd), rms(win_acc));
     CHECK(mean_deg < 1.0);
     CHECK(max_deg < 3.0);
     CHECK(acc_norm_err < 1e-4);  // float32 storage

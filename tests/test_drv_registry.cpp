@@ -79,9 +79,8 @@ TEST_CASE("factories build sources from an options block and pass config errors 
 
   // A motion that cannot be loaded names the file, line and key of `motion`.
   opt.options = YAML::Load("rate_hz: 100\nmotion: /nonexistent/clip.bvh\n");
-  CHECK_THROWS_WITH(make_imu_source("sim", opt),
-                    Catch::Contains("cfg.yaml:2: key 'imu[0].options.motion'") &&
-                        Catch::Contains("/nonexistent/clip.bvh"));
+  CHECK_THROWS_WITH(make_imu_source("sim", opt), Catch::Contains("cfg.yaml:2: key 'imu[0].options.motion'") &&
+                                                     Catch::Contains("/nonexistent/clip.bvh"));
 
   DriverOptions cam;
   cam.options = YAML::Load("width: 64\nheight: 48\n");

@@ -27,7 +27,8 @@ FeaturePredictor oracle(const dataset::Split& s, float lift_m = 0.f) {
     REQUIRE(active.size(0) == static_cast<int64_t>(ids.size()));
     auto all = test::features_of(s);
     auto f = all.index_select(0, torch::tensor(ids, torch::kLong));
-    // Root height and every ric y (absolute heights in HumanML3D): the whole body moves up, nothing root-relative changes.
+    // Root height and every ric y (absolute heights in HumanML3D): the whole body moves up, nothing root-relative
+    // changes.
     f.select(2, 3).add_(lift_m);
     for (int j = 1; j < 22; ++j) f.select(2, 5 + 3 * (j - 1)).add_(lift_m);
     return f;
@@ -135,7 +136,8 @@ TEST_CASE("the example scorer (numpy) reproduces the C++ metrics from a joint du
   // The ground truth with a fixed ripple on every feature: rotations, velocities and positions all go wrong,
   // so each metric has something to measure.
   const auto exact = oracle(ds.val);
-  FeaturePredictor rippled = [&exact](const at::Tensor& imu, const at::Tensor& active, const std::vector<int64_t>& ids) {
+  FeaturePredictor rippled = [&exact](const at::Tensor& imu, const at::Tensor& active,
+                                      const std::vector<int64_t>& ids) {
     auto f = exact(imu, active, ids);
     return f + 0.05f * torch::sin(0.37f * torch::arange(f.numel(), torch::kFloat).reshape(f.sizes()));
   };
@@ -183,8 +185,8 @@ TEST_CASE("the example scorer (numpy) reproduces the C++ metrics from a joint du
   one.setups = parse_setups("H");
   one.dump_dir = turned_dir.string();
   const auto tr = evaluate_capture(turned, mean, stdv, 4, ds.val, 30.0, one);
-  REQUIRE(run_scorer(turned_dir, (turned_dir / "H.json").string() + " --json " + (turned_dir / "scores.json").string()) ==
-          0);
+  REQUIRE(run_scorer(turned_dir,
+                     (turned_dir / "H.json").string() + " --json " + (turned_dir / "scores.json").string()) == 0);
   const auto ts = nlohmann::json::parse(test::read_text(turned_dir / "scores.json")).at("H");
   CHECK(tr.setups[0].mpjpe_mm > 10.0);
   CHECK(ts.at("mpjpe_mm").get<double>() == Approx(tr.setups[0].mpjpe_mm).epsilon(1e-4));

@@ -13,16 +13,16 @@ using namespace ego4o::capture;
 namespace {
 constexpr core::ImuMask H = 1u << 0, LW = 1u << 1, RW = 1u << 2, LP = 1u << 3, RP = 1u << 4;
 constexpr int kLW = 1;  // location index of LW (dataset order H, LW, RW, LP, RP)
-}
+}  // namespace
 
 TEST_CASE("a known value lands at the documented token position; the root slot is zero", "[tokens]") {
   auto imu = torch::zeros({2, 8, 5, 12});
   // Window 1, frame 5 = step 1, frame 1 of the step; LW -> slot 2.
-  imu[1][5][kLW][0] = 3.0;      // acc x -> value f*9 + 0, divided by 30
-  imu[1][5][kLW][2] = -6.0;     // acc z
-  imu[1][5][kLW][3 + 1] = 0.5;  // R(0,1) -> 6D rows value 3 + 1
-  imu[1][5][kLW][3 + 5] = 0.25; // R(1,2) -> value 3 + 5
-  imu[1][5][kLW][3 + 6] = 0.75; // R(2,0): the third row is not in the 6D
+  imu[1][5][kLW][0] = 3.0;       // acc x -> value f*9 + 0, divided by 30
+  imu[1][5][kLW][2] = -6.0;      // acc z
+  imu[1][5][kLW][3 + 1] = 0.5;   // R(0,1) -> 6D rows value 3 + 1
+  imu[1][5][kLW][3 + 5] = 0.25;  // R(1,2) -> value 3 + 5
+  imu[1][5][kLW][3 + 6] = 0.75;  // R(2,0): the third row is not in the 6D
   const auto tok = build_imu_tokens(imu, std::vector<core::ImuMask>{core::kAllImus, core::kAllImus});
   REQUIRE(tok.sizes() == at::IntArrayRef({2, 2, 6, 36}));
   const int slot = core::slot_of(core::ImuLocation::LW);
@@ -57,21 +57,21 @@ TEST_CASE("an absent IMU's slot is zero whatever its raw input held", "[tokens]"
   imu[0][2][4][0] = std::numeric_limits<float>::infinity();  // RP
   const auto tok = build_imu_tokens(imu, std::vector<core::ImuMask>{H | RW});
   REQUIRE(torch::isfinite(tok).all().item<bool>());
-  CHECK(tok.select(2, 0).abs().max().item<float>() == 0.f);                 // root
-  CHECK(tok.select(2, 2).abs().max().item<float>() == 0.f);                 // LW absent (held NaN)
-  CHECK(tok.select(2, 4).abs().max().item<float>() == 0.f);                 // LP absent
-  CHECK(tok.select(2, 5).abs().max().item<float>() == 0.f);                 // RP absent (held inf)
-  CHECK(tok.select(2, 1).min().item<float>() > 0.f);                        // H present: acc 7/30 and R 7
-  CHECK(tok[0][0][3][3].item<float>() == 7.f);                              // RW present
+  CHECK(tok.select(2, 0).abs().max().item<float>() == 0.f);  // root
+  CHECK(tok.select(2, 2).abs().max().item<float>() == 0.f);  // LW absent (held NaN)
+  CHECK(tok.select(2, 4).abs().max().item<float>() == 0.f);  // LP absent
+  CHECK(tok.select(2, 5).abs().max().item<float>() == 0.f);  // RP absent (held inf)
+  CHECK(tok.select(2, 1).min().item<float>() > 0.f);         // H present: acc 7/30 and R 7
+  CHECK(tok[0][0][3][3].item<float>() == 7.f);               // RW present
   CHECK(tok[0][0][3][0].item<float>() == Approx(7.0 / 30));
 
   const auto x = build_baseline_inputs(imu, mask_tensor({H | RW}));
   REQUIRE(x.sizes() == at::IntArrayRef({1, 8, 60}));
   REQUIRE(torch::isfinite(x).all().item<bool>());
   // acc block 0..14 (location-major), rotations 15..59.
-  CHECK(x[0][0][0].item<float>() == Approx(7.0 / 30));       // H acc x
-  CHECK(x[0][0][3].item<float>() == 0.f);                    // LW acc x
-  CHECK(x[0][0][6].item<float>() == Approx(7.0 / 30));       // RW acc x
+  CHECK(x[0][0][0].item<float>() == Approx(7.0 / 30));              // H acc x
+  CHECK(x[0][0][3].item<float>() == 0.f);                           // LW acc x
+  CHECK(x[0][0][6].item<float>() == Approx(7.0 / 30));              // RW acc x
   CHECK(x.narrow(2, 15 + 9, 9).abs().max().item<float>() == 0.f);   // LW rotation
   CHECK(x.narrow(2, 15 + 18, 9).min().item<float>() == 7.f);        // RW rotation
   CHECK(x.narrow(2, 15 + 36, 9).abs().max().item<float>() == 0.f);  // RP rotation

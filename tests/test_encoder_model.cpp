@@ -70,7 +70,8 @@ TEST_CASE("sinusoidal positions: sin on even, cos on odd channels", "[encoder]")
   CHECK(pe[5][2].item<float>() == Approx(std::sin(5.0 / std::pow(10000.0, 2.0 / 8))).margin(1e-6));
 }
 
-TEST_CASE("hard Gumbel straight-through: one-hot forward, gradients reach the logits through the decoder", "[encoder]") {
+TEST_CASE("hard Gumbel straight-through: one-hot forward, gradients reach the logits through the decoder",
+          "[encoder]") {
   const auto ds = test::synthetic_dataset(4, 0, 16);
   auto vq = test::tiny_vqvae(test::features_of(ds.train));
   for (auto& p : vq.model->parameters()) p.set_requires_grad(false);
@@ -125,7 +126,8 @@ TEST_CASE("a tiny encoder overfits one batch within seconds", "[encoder]") {
     const auto logits = enc->forward(tokens);
     auto ce = torch::nn::functional::cross_entropy(logits.reshape({-1, 16}), codes.reshape({-1}));
     // The reconstruction term through the Gumbel path also runs (lambda 1, as the code).
-    const auto rec = torch::mse_loss(vq.model->decode_latents(codes_to_latents(gumbel_softmax_hard(logits, 1.0), *vq.model)), feats);
+    const auto rec =
+        torch::mse_loss(vq.model->decode_latents(codes_to_latents(gumbel_softmax_hard(logits, 1.0), *vq.model)), feats);
     if (i == 0) first = ce.item<double>();
     last = ce.item<double>();
     adam.zero_grad();
@@ -186,7 +188,8 @@ TEST_CASE("encoder configs: presets load, unknown keys and bad values are reject
   CHECK_THROWS_WITH(parse_encoder_config("train:\n  setups: H,XX\n", "x.yaml"), Catch::Contains("train.setups"));
   CHECK_THROWS_WITH(parse_encoder_config("train:\n  lrate: 1\n", "x.yaml"), Catch::Contains("lrate"));
   CHECK_THROWS_WITH(parse_baseline_config("hidden: 0\n", "b.yaml"), Catch::Contains("hidden"));
-  CHECK_THROWS_WITH(parse_encoder_config("train:\n  lr_schedule: step\n", "x.yaml"), Catch::Contains("train.lr_schedule"));
+  CHECK_THROWS_WITH(parse_encoder_config("train:\n  lr_schedule: step\n", "x.yaml"),
+                    Catch::Contains("train.lr_schedule"));
   CHECK_THROWS_WITH(parse_baseline_config("train:\n  lr: 1e-3\n  lr_min: 1e-2\n", "b.yaml"),
                     Catch::Contains("train.lr_min"));
   CHECK_THROWS_WITH(parse_encoder_config("train:\n  weight_ema: 1\n", "x.yaml"), Catch::Contains("train.weight_ema"));

@@ -53,7 +53,8 @@ inline void fill_split(dataset::Split& s, const at::Tensor& raw, uint64_t seed, 
 }
 
 // mean 0 / std 1, so raw = normalised.
-inline dataset::Dataset synthetic_dataset(int64_t train_windows, int64_t val_windows, int64_t frames, bool noisy = true) {
+inline dataset::Dataset synthetic_dataset(int64_t train_windows, int64_t val_windows, int64_t frames,
+                                          bool noisy = true) {
   dataset::Dataset d;
   d.dir = "<synthetic>";
   d.fps = 30.0;

@@ -38,7 +38,8 @@ imu::ImuTracks rest_tracks(double fps, int frames, bool moving = false) {
   for (int s = 0; s < core::kNumImuLocations; ++s) {
     for (int k = 0; k < frames; ++k) {
       const double t = k / fps;
-      tr.sensor[s].R_world_sensor[k] = core::axis_angle_to_matrix(Vec3(0.3 * s, -0.5, 0.2 * s) + (moving ? Vec3(0, t, 0) : Vec3::Zero()));
+      tr.sensor[s].R_world_sensor[k] =
+          core::axis_angle_to_matrix(Vec3(0.3 * s, -0.5, 0.2 * s) + (moving ? Vec3(0, t, 0) : Vec3::Zero()));
       if (moving) tr.sensor[s].acc_world_mps2[k] = Vec3(std::sin(3 * t + s), std::cos(2 * t), 0.5);
     }
   }
@@ -135,10 +136,10 @@ TEST_CASE("noise is deterministic for a seed, streaming equals batch", "[imu][no
   // With a mounting rotation the same white noise appears in the rotated sensor frame.
   REQUIRE(e1.size() == e2.size());
   CHECK(std::abs(e1[10].norm() - (e2[10] - (imu::free_to_specific_force(clean.sensor[2].acc_world_mps2[10],
-                                                                            white_and_mount.sensor[2].R_world_sensor[10]) -
-                                             imu::free_to_specific_force(clean.sensor[2].acc_world_mps2[10],
-                                                                         clean.sensor[2].R_world_sensor[10])))
-                                      .norm()) < 1e-9);
+                                                                        white_and_mount.sensor[2].R_world_sensor[10]) -
+                                            imu::free_to_specific_force(clean.sensor[2].acc_world_mps2[10],
+                                                                        clean.sensor[2].R_world_sensor[10])))
+                                     .norm()) < 1e-9);
 }
 
 TEST_CASE("accelerometer white noise has the std of its density", "[imu][noise]") {
@@ -160,7 +161,8 @@ TEST_CASE("accelerometer white noise has the std of its density", "[imu][noise]"
   }
 }
 
-TEST_CASE("accelerometer bias: magnitude in the configured range, constant; its random walk grows as sqrt(t)", "[imu][noise]") {
+TEST_CASE("accelerometer bias: magnitude in the configured range, constant; its random walk grows as sqrt(t)",
+          "[imu][noise]") {
   auto cfg = silent();
   cfg.acc_bias_min_mps2 = 0.05;
   cfg.acc_bias_max_mps2 = 0.20;
@@ -192,7 +194,8 @@ TEST_CASE("accelerometer bias: magnitude in the configured range, constant; its 
   for (uint64_t seed = 0; seed < 100; ++seed) {
     auto noisy = long_clean;
     imu::apply_noise(noisy, walk, seed);
-    for (int s = 0; s < core::kNumImuLocations; ++s) ends.push_back(force_errors(noisy.sensor[s], long_clean.sensor[s]).back());
+    for (int s = 0; s < core::kNumImuLocations; ++s)
+      ends.push_back(force_errors(noisy.sensor[s], long_clean.sensor[s]).back());
   }
   double sq = 0.0;
   for (const auto& e : ends) sq += e.squaredNorm();
@@ -219,7 +222,8 @@ TEST_CASE("mounting rotations stay within the configured degrees", "[imu][noise]
         // Free acceleration is unaffected by a mounting rotation alone (the lever arm is the site).
         REQUIRE((noisy.sensor[s].acc_world_mps2[k] - clean.sensor[s].acc_world_mps2[k]).norm() < 1e-12);
       }
-      const double deg = core::rotation_angle_between(clean.sensor[s].R_world_sensor[0], noisy.sensor[s].R_world_sensor[0]) / kDeg;
+      const double deg =
+          core::rotation_angle_between(clean.sensor[s].R_world_sensor[0], noisy.sensor[s].R_world_sensor[0]) / kDeg;
       REQUIRE(deg <= 5.0 + 1e-9);
       max_deg = std::max(max_deg, deg);
       sum_deg += deg;
@@ -239,7 +243,8 @@ TEST_CASE("mounting rotations stay within the configured degrees", "[imu][noise]
   CHECK(sum_deg / count == Approx(2.5).epsilon(0.02));
 }
 
-TEST_CASE("orientation: yaw drift at its rate, tilt errors leak gravity, white jitter and slow error sizes", "[imu][noise]") {
+TEST_CASE("orientation: yaw drift at its rate, tilt errors leak gravity, white jitter and slow error sizes",
+          "[imu][noise]") {
   const double fps = 50.0;
   const auto clean = rest_tracks(fps, static_cast<int>(60 * fps) + 1);  // 60 s
   {
@@ -292,7 +297,8 @@ TEST_CASE("orientation: yaw drift at its rate, tilt errors leak gravity, white j
       }
     }
     const double sd = axis_std(first);
-    INFO("slow orientation error: per-axis std " << sd << " deg (configured 2), max gravity leak " << leak_ratio_max << " m/s^2");
+    INFO("slow orientation error: per-axis std " << sd << " deg (configured 2), max gravity leak " << leak_ratio_max
+                                                 << " m/s^2");
     CHECK(sd == Approx(2.0).epsilon(0.1));
     CHECK(leak_ratio_max > 0.5);
   }
@@ -304,7 +310,9 @@ TEST_CASE("orientation: yaw drift at its rate, tilt errors leak gravity, white j
     std::vector<Vec3> rv;
     for (int s = 0; s < core::kNumImuLocations; ++s) {
       for (int k = 0; k < clean.frames; ++k) {
-        rv.push_back(core::matrix_to_axis_angle(noisy.sensor[s].R_world_sensor[k] * clean.sensor[s].R_world_sensor[k].transpose()) / kDeg);
+        rv.push_back(core::matrix_to_axis_angle(noisy.sensor[s].R_world_sensor[k] *
+                                                clean.sensor[s].R_world_sensor[k].transpose()) /
+                     kDeg);
       }
     }
     INFO("orientation white jitter: per-axis std " << axis_std(rv) << " deg (configured 0.5)");
@@ -319,7 +327,8 @@ TEST_CASE("orientation: yaw drift at its rate, tilt errors leak gravity, white j
     const double yaw = core::matrix_to_axis_angle(e0).y();
     CHECK(std::abs(yaw) > 1e-3);
     for (int s = 0; s < core::kNumImuLocations; ++s) {  // the same yaw for all sensors of the clip
-      REQUIRE((noisy.sensor[s].R_world_sensor[100] - core::rot_y(yaw) * clean.sensor[s].R_world_sensor[100]).norm() < 1e-12);
+      REQUIRE((noisy.sensor[s].R_world_sensor[100] - core::rot_y(yaw) * clean.sensor[s].R_world_sensor[100]).norm() <
+              1e-12);
     }
   }
 }

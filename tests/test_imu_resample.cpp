@@ -19,7 +19,8 @@ Vec3 acc_at(double t, int s) {
   return Vec3(std::sin(kTwoPi * 0.7 * t + s), 2.0 * std::cos(kTwoPi * 1.3 * t), 0.5 * std::sin(kTwoPi * 0.2 * t) + s);
 }
 Mat3 rot_at(double t, int s) {
-  return core::rot_y(1.0 * std::sin(kTwoPi * 0.5 * t) + s) * core::rot_x(0.3 * t) * core::rot_z(0.2 * std::cos(kTwoPi * 0.9 * t));
+  return core::rot_y(1.0 * std::sin(kTwoPi * 0.5 * t) + s) * core::rot_x(0.3 * t) *
+         core::rot_z(0.2 * std::cos(kTwoPi * 0.9 * t));
 }
 
 // Samples of the analytic signal at each sample's own timestamp.
@@ -185,7 +186,8 @@ TEST_CASE("synthesised tracks survive 120 -> 30 Hz", "[imu][resample]") {
     for (int k = 2; k < lo.frames - 2; ++k) {  // both use the full 1/15 s stencil here
       acc_err = std::max(acc_err, (hi.sensor[s].acc_world_mps2[k] - lo.sensor[s].acc_world_mps2[k]).norm());
       acc_peak = std::max(acc_peak, lo.sensor[s].acc_world_mps2[k].norm());
-      rot_err = std::max(rot_err, core::rotation_angle_between(hi.sensor[s].R_world_sensor[k], lo.sensor[s].R_world_sensor[k]));
+      rot_err = std::max(rot_err,
+                         core::rotation_angle_between(hi.sensor[s].R_world_sensor[k], lo.sensor[s].R_world_sensor[k]));
     }
   }
   INFO("peak " << acc_peak << " m/s^2, max difference " << acc_err);

@@ -40,11 +40,16 @@ Vec3 site_from_fk(const core::FkResult& fk, int s) {
   const auto& p = fk.p_world_m;
   const auto& R = fk.R_world_bone;
   switch (s) {
-    case 0: return p[15] + R[15] * Vec3(0.0, 0.06, 0.09);
-    case 1: return p[18] + 0.88 * (p[20] - p[18]) + R[18] * Vec3(0.0, 0.03, 0.0);
-    case 2: return p[19] + 0.88 * (p[21] - p[19]) + R[19] * Vec3(0.0, 0.03, 0.0);
-    case 3: return p[1] + 0.30 * (p[4] - p[1]) + R[1] * Vec3(0.02, 0.0, 0.07);
-    default: return p[2] + 0.30 * (p[5] - p[2]) + R[2] * Vec3(-0.02, 0.0, 0.07);
+    case 0:
+      return p[15] + R[15] * Vec3(0.0, 0.06, 0.09);
+    case 1:
+      return p[18] + 0.88 * (p[20] - p[18]) + R[18] * Vec3(0.0, 0.03, 0.0);
+    case 2:
+      return p[19] + 0.88 * (p[21] - p[19]) + R[19] * Vec3(0.0, 0.03, 0.0);
+    case 3:
+      return p[1] + 0.30 * (p[4] - p[1]) + R[1] * Vec3(0.02, 0.0, 0.07);
+    default:
+      return p[2] + 0.30 * (p[5] - p[2]) + R[2] * Vec3(-0.02, 0.0, 0.07);
   }
 }
 
@@ -106,7 +111,8 @@ TEST_CASE("sites sit where the documentation says, in T-pose", "[imu][synthesis]
   bent.local[core::kLElbow] = core::rot_x(M_PI / 2);  // pronate the left forearm 90 degrees
   const auto mb = make_motion([&](double) { return bent; }, 120.0, 3);
   const Vec3 lwb = imu::site_position(imu::sensor_site(core::ImuLocation::LW), mb, 0);
-  CHECK((lwb - (mb.joints.at(0, 18) + 0.88 * (mb.joints.at(0, 20) - mb.joints.at(0, 18)) + Vec3(0, 0, 0.03))).norm() < 1e-12);
+  CHECK((lwb - (mb.joints.at(0, 18) + 0.88 * (mb.joints.at(0, 20) - mb.joints.at(0, 18)) + Vec3(0, 0, 0.03))).norm() <
+        1e-12);
 }
 
 TEST_CASE("stencil acceleration of a translating body is exact up to the stencil's sinc factor", "[imu][synthesis]") {
@@ -267,7 +273,8 @@ TEST_CASE("sensor orientation is the bone's: the forearm and thigh directions fo
   CHECK(std::acos(d0.normalized().dot(d1.normalized())) > 0.2);
 }
 
-TEST_CASE("specific force: +9.81 along the up axis at rest, and the round trip to free acceleration", "[imu][synthesis]") {
+TEST_CASE("specific force: +9.81 along the up axis at rest, and the round trip to free acceleration",
+          "[imu][synthesis]") {
   Pose hanging;
   hanging.local[core::kLShoulder] = core::rot_z(-M_PI / 2);  // left arm down
   hanging.local[core::kRElbow] = core::rot_y(0.7);

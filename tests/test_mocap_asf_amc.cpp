@@ -85,8 +85,10 @@ TEST_CASE("ASF/AMC accept CRLF, Latin-1 headers and radians", "[mocap][asf]") {
   amc = replace(amc, "#!OML:ASF tiny.asf", "#!OML:ASF X:\\f\xFCr Bonn\\tiny.asf");
   std::string crlf;
   for (size_t i = 0; i < amc.size(); ++i) {
-    if (amc[i] == '\n' && (i % 3 == 0 || i > amc.size() / 2)) crlf += "\r\n";
-    else crlf += amc[i];
+    if (amc[i] == '\n' && (i % 3 == 0 || i > amc.size() / 2))
+      crlf += "\r\n";
+    else
+      crlf += amc[i];
   }
   std::string asf_crlf;
   for (char c : asf) asf_crlf += c == '\n' ? std::string("\r\n") : std::string(1, c);
@@ -133,14 +135,20 @@ TEST_CASE("malformed ASF/AMC give errors that name the file and line", "[mocap][
   // ASF: bad number (line 27), unknown bone in the hierarchy (line 47), truncated inside a bone, bad dof.
   CHECK_THAT(bad_asf("num.asf", replace(asf, "length 4.5\n     axis 0 90", "length 4.x5\n     axis 0 90")),
              Contains("num.asf:27:") && Contains("4.x5"));
-  CHECK_THAT(bad_asf("hier.asf", replace(asf, "lfemur ltibia", "lfemur lknee")), Contains("hier.asf:47:") && Contains("lknee"));
+  CHECK_THAT(bad_asf("hier.asf", replace(asf, "lfemur ltibia", "lfemur lknee")),
+             Contains("hier.asf:47:") && Contains("lknee"));
   CHECK_THAT(bad_asf("cut.asf", asf.substr(0, asf.find("dof rx\n"))), Contains("cut.asf:") && Contains("truncated"));
-  CHECK_THAT(bad_asf("dof.asf", replace(asf, "dof rx ry rz", "dof rx ry rq")), Contains("dof.asf:29:") && Contains("rq"));
-  CHECK_THAT(bad_asf("nohier.asf", asf.substr(0, asf.find(":hierarchy"))), Contains("nohier.asf:") && Contains(":hierarchy"));
-  CHECK_THAT(bad_asf("orphan.asf", replace(asf, "    lfemur ltibia\n", "")), Contains("orphan.asf:") && Contains("ltibia"));
+  CHECK_THAT(bad_asf("dof.asf", replace(asf, "dof rx ry rz", "dof rx ry rq")),
+             Contains("dof.asf:29:") && Contains("rq"));
+  CHECK_THAT(bad_asf("nohier.asf", asf.substr(0, asf.find(":hierarchy"))),
+             Contains("nohier.asf:") && Contains(":hierarchy"));
+  CHECK_THAT(bad_asf("orphan.asf", replace(asf, "    lfemur ltibia\n", "")),
+             Contains("orphan.asf:") && Contains("ltibia"));
   // AMC: unknown bone (line 10), wrong value count (line 7), bad number, incomplete frame before the next one.
-  CHECK_THAT(bad_amc("bone.amc", replace(amc, "lfemur 90 0 0", "lfemurx 90 0 0")), Contains("bone.amc:10:") && Contains("lfemurx"));
-  CHECK_THAT(bad_amc("count.amc", replace(amc, "lfemur 0 0 0", "lfemur 0 0")), Contains("count.amc:6:") && Contains("3 values"));
+  CHECK_THAT(bad_amc("bone.amc", replace(amc, "lfemur 90 0 0", "lfemurx 90 0 0")),
+             Contains("bone.amc:10:") && Contains("lfemurx"));
+  CHECK_THAT(bad_amc("count.amc", replace(amc, "lfemur 0 0 0", "lfemur 0 0")),
+             Contains("count.amc:6:") && Contains("3 values"));
   CHECK_THAT(bad_amc("nan.amc", replace(amc, "ltibia 0", "ltibia nan")), Contains("nan.amc:7:") && Contains("nan"));
   CHECK_THAT(bad_amc("hole.amc", replace(amc, "ltibia 0\n", "")), Contains("hole.amc:") && Contains("ltibia"));
   CHECK_THAT(bad_amc("empty.amc", ":FULLY-SPECIFIED\n:DEGREES\n"), Contains("empty.amc:") && Contains("no frames"));

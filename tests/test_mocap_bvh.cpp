@@ -57,9 +57,9 @@ TEST_CASE("BVH forward kinematics composes channels in file order", "[mocap][bvh
   CHECK((m.p_world_m.at(1, 1) - Vec3(0.05, 0.9, -0.1)).norm() < 1e-12);
   CHECK((m.p_world_m.at(1, 2) - Vec3(-0.40, 0.9, -0.1)).norm() < 1e-12);
   CHECK((m.p_world_m.at(1, 3) - Vec3(-0.85, 0.9, -0.1)).norm() < 1e-12);
-  CHECK(m.rot(1, 1).isApprox(core::euler_to_matrix("ZXY", Vec3(0, 0, M_PI / 2)) *
-                                 core::euler_to_matrix("ZXY", Vec3(M_PI / 2, M_PI / 2, 0)),
-                             1e-12));
+  CHECK(m.rot(1, 1).isApprox(
+      core::euler_to_matrix("ZXY", Vec3(0, 0, M_PI / 2)) * core::euler_to_matrix("ZXY", Vec3(M_PI / 2, M_PI / 2, 0)),
+      1e-12));
 }
 
 TEST_CASE("BVH position channels on any joint, 6 channels a joint (Bandai style)", "[mocap][bvh]") {
@@ -115,18 +115,24 @@ TEST_CASE("malformed BVH give errors that name the file and line", "[mocap][bvh]
     return parse_error([&] { mocap::load_bvh((dir / name).string(), 30.0); });
   };
   CHECK_THAT(bad("nomotion.bvh", s.substr(0, s.find("MOTION"))), Contains("nomotion.bvh:") && Contains("MOTION"));
-  CHECK_THAT(bad("count.bvh", replace(s, "CHANNELS 3 Zrotation Xrotation Yrotation\n    JOINT", "CHANNELS 4 Zrotation Xrotation Yrotation\n    JOINT")),
+  CHECK_THAT(bad("count.bvh", replace(s, "CHANNELS 3 Zrotation Xrotation Yrotation\n    JOINT",
+                                      "CHANNELS 4 Zrotation Xrotation Yrotation\n    JOINT")),
              Contains("count.bvh:9:") && Contains("CHANNELS says 4"));
-  CHECK_THAT(bad("chan.bvh", replace(s, "Zrotation Xrotation Yrotation\n    JOINT", "Zrotation Xrotation Wrotation\n    JOINT")),
+  CHECK_THAT(bad("chan.bvh",
+                 replace(s, "Zrotation Xrotation Yrotation\n    JOINT", "Zrotation Xrotation Wrotation\n    JOINT")),
              Contains("chan.bvh:9:") && Contains("Wrotation"));
   CHECK_THAT(bad("values.bvh", replace(s, "5 90 0 0 0 90 90 90 0 0 0 0", "5 90 0 0 0 90 90 90 0 0 0")),
              Contains("values.bvh:25:") && Contains("11 values"));
-  CHECK_THAT(bad("num.bvh", replace(s, "5 90 0 0 0 90 90", "5 90 0 0 0 9O 90")), Contains("num.bvh:25:") && Contains("9O"));
-  CHECK_THAT(bad("offset.bvh", replace(s, "OFFSET 10 0 0", "OFFSET 10 0")), Contains("offset.bvh:8:") && Contains("OFFSET"));
+  CHECK_THAT(bad("num.bvh", replace(s, "5 90 0 0 0 90 90", "5 90 0 0 0 9O 90")),
+             Contains("num.bvh:25:") && Contains("9O"));
+  CHECK_THAT(bad("offset.bvh", replace(s, "OFFSET 10 0 0", "OFFSET 10 0")),
+             Contains("offset.bvh:8:") && Contains("OFFSET"));
   CHECK_THAT(bad("trunc.bvh", s.substr(0, s.rfind("5 90"))), Contains("trunc.bvh:") && Contains("truncated"));
-  CHECK_THAT(bad("brace.bvh", replace(s, "      }\n    }\n", "      }\n")), Contains("brace.bvh:") && Contains("MOTION"));
-  CHECK_THAT(bad("head.bvh", "HIERARCHY\nROOT Hips\n{\n  OFFSET 0 0 0\n  CHANNELS 6 Xposition Yposition Zposition"
-                             " Zrotation Xrotation Yrotation\n}\nMOTION\nFrames: 1\nFrame Tim: 0.1\n0 0 0 0 0 0\n"),
+  CHECK_THAT(bad("brace.bvh", replace(s, "      }\n    }\n", "      }\n")),
+             Contains("brace.bvh:") && Contains("MOTION"));
+  CHECK_THAT(bad("head.bvh",
+                 "HIERARCHY\nROOT Hips\n{\n  OFFSET 0 0 0\n  CHANNELS 6 Xposition Yposition Zposition"
+                 " Zrotation Xrotation Yrotation\n}\nMOTION\nFrames: 1\nFrame Tim: 0.1\n0 0 0 0 0 0\n"),
              Contains("head.bvh:9:") && Contains("Frame Time"));
   const auto frame_time_line = s.find("Frame Time:");
   REQUIRE(frame_time_line != std::string::npos);

@@ -132,7 +132,8 @@ TEST_CASE("every shared motion file imports and retargets to rigid SMPL-22 bones
     // Floor at y = 0: the lowest ankle/foot joint over the clip.
     double lowest = 1e300;
     for (int t = 0; t < m.frames(); ++t) {
-      for (int k : {core::kLAnkle, core::kRAnkle, core::kLFoot, core::kRFoot}) lowest = std::min(lowest, m.joints.at(t, k).y());
+      for (int k : {core::kLAnkle, core::kRAnkle, core::kLFoot, core::kRFoot})
+        lowest = std::min(lowest, m.joints.at(t, k).y());
     }
     CHECK(std::abs(lowest) < 1e-9);
     const double range = max_bone_length_range(m);
@@ -190,9 +191,9 @@ TEST_CASE("the same trial in two formats agrees after retargeting", "[mocap][dat
     const auto max = load(d + "/bvh/fixtures/cmu-max-131_01.bvh");
     REQUIRE(amc.frames() == max.frames());
     const auto s = compare(amc, max, 0);
-    WARN("131_01 AMC vs Max: root " << s.root_m * 1000 << " mm, pelvis " << s.pelvis_R << " deg, thigh R "
-                                    << s.thigh_R << ", forearm dir " << s.forearm_dir << ", forearm axis "
-                                    << s.forearm_axis << ", head R " << s.head_R);
+    WARN("131_01 AMC vs Max: root " << s.root_m * 1000 << " mm, pelvis " << s.pelvis_R << " deg, thigh R " << s.thigh_R
+                                    << ", forearm dir " << s.forearm_dir << ", forearm axis " << s.forearm_axis
+                                    << ", head R " << s.head_R);
     CHECK(s.root_m < 1e-4);
     CHECK(s.pelvis_R < 0.05);
     CHECK(s.thigh_R < 0.05);
@@ -245,10 +246,10 @@ TEST_CASE("rest poses face +Z with +X left, and walking goes where the pelvis fa
   const auto data = test::unpacked_data_or_skip();
   if (!data) return;
   const std::string d = *data;
-  for (const char* f : {"/cmu-amc/fixtures/07/07_03.amc", "/hdm05-amc/hdm05-amc/squat1Reps/HDM_bd_squat1Reps_001_120.amc",
-                        "/bvh/cmu-bvh-daz/07/07_03.bvh", "/bvh/fixtures/cmu-max-131_01.bvh",
-                        "/bvh/fixtures/smpl22-template-momask.bvh", "/bvh/cmu-bvh-daz/16/16_01.bvh",
-                        "/cmu-expmap/cmu-expmap/cmu_mocap/test/walking/walking_1.txt"}) {
+  for (const char* f :
+       {"/cmu-amc/fixtures/07/07_03.amc", "/hdm05-amc/hdm05-amc/squat1Reps/HDM_bd_squat1Reps_001_120.amc",
+        "/bvh/cmu-bvh-daz/07/07_03.bvh", "/bvh/fixtures/cmu-max-131_01.bvh", "/bvh/fixtures/smpl22-template-momask.bvh",
+        "/bvh/cmu-bvh-daz/16/16_01.bvh", "/cmu-expmap/cmu-expmap/cmu_mocap/test/walking/walking_1.txt"}) {
     INFO(f);
     const auto rest = mocap::retarget(rest_pose_of(mocap::load_motion(d + f)));
     const auto p = [&](int k) { return rest.joints.at(0, k); };
@@ -262,7 +263,8 @@ TEST_CASE("rest poses face +Z with +X left, and walking goes where the pelvis fa
   }
   // The SMPL template's rest is the SMPL T-pose itself: every bone is identity.
   const auto smpl = mocap::retarget(rest_pose_of(mocap::load_motion(d + "/bvh/fixtures/smpl22-template-momask.bvh")));
-  for (int k = 0; k < core::kBodyJoints; ++k) CHECK(core::rotation_angle_between(smpl.rot(0, k), Mat3::Identity()) < 1e-5);
+  for (int k = 0; k < core::kBodyJoints; ++k)
+    CHECK(core::rotation_angle_between(smpl.rot(0, k), Mat3::Identity()) < 1e-5);
 
   // Walking: the horizontal velocity of the pelvis against its +Z axis.
   auto facing = [&](const std::string& f) {
@@ -282,9 +284,10 @@ TEST_CASE("rest poses face +Z with +X left, and walking goes where the pelvis fa
     REQUIRE(n > 3);
     return sum / n;
   };
-  for (const char* f : {"/cmu-amc/fixtures/07/07_03.amc", "/hdm05-amc/hdm05-amc/sneak2StepsLStart/HDM_bd_sneak2StepsLStart_001_120.amc",
-                        "/bvh/cmu-bvh-daz/07/07_03.bvh", "/bvh/bandai-namco-1/data/dataset-1_walk_normal_001.bvh",
-                        "/cmu-expmap/cmu-expmap/cmu_mocap/test/walking/walking_1.txt"}) {
+  for (const char* f :
+       {"/cmu-amc/fixtures/07/07_03.amc", "/hdm05-amc/hdm05-amc/sneak2StepsLStart/HDM_bd_sneak2StepsLStart_001_120.amc",
+        "/bvh/cmu-bvh-daz/07/07_03.bvh", "/bvh/bandai-namco-1/data/dataset-1_walk_normal_001.bvh",
+        "/cmu-expmap/cmu-expmap/cmu_mocap/test/walking/walking_1.txt"}) {
     INFO(f);
     CHECK(facing(f) > 0.9);
   }
@@ -296,8 +299,8 @@ TEST_CASE("Bandai clips share one rig, so they share one rotation correction", "
   if (!data) return;
   // Q = R_src(driver)^T R_world_bone is fixed per clip by its neutral frame; with the rig's hinge and forward
   // axes pinning the twist it must not depend on what the arms or head do in that frame.
-  const std::pair<int, const char*> joints[] = {{core::kPelvis, "Hips"},         {core::kLHip, "UpperLeg_L"},
-                                                {core::kRKnee, "LowerLeg_R"},    {core::kHead, "Head"},
+  const std::pair<int, const char*> joints[] = {{core::kPelvis, "Hips"},          {core::kLHip, "UpperLeg_L"},
+                                                {core::kRKnee, "LowerLeg_R"},     {core::kHead, "Head"},
                                                 {core::kLShoulder, "UpperArm_L"}, {core::kLElbow, "LowerArm_L"},
                                                 {core::kRElbow, "LowerArm_R"}};
   std::vector<std::vector<Mat3>> Q(std::size(joints));

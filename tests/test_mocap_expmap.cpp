@@ -55,8 +55,10 @@ TEST_CASE("malformed exp-map files give errors that name the file and line", "[m
     spit(dir / name, text);
     return parse_error([&] { mocap::load_expmap_csv((dir / name).string(), skel); });
   };
-  CHECK_THAT(bad("cols.csv", "0,0,0,0,0,0,0,0,0,0,0,0\n0,0,0,0,0,0,0,0,0,0,0\n"), Contains("cols.csv:2:") && Contains("11 values"));
-  CHECK_THAT(bad("num.csv", "0,0,0,0,0,0,0,0,0,0,0,0\n0,0,0,0,0,0,0,0,0,0,x,0\n"), Contains("num.csv:2:") && Contains("column 11"));
+  CHECK_THAT(bad("cols.csv", "0,0,0,0,0,0,0,0,0,0,0,0\n0,0,0,0,0,0,0,0,0,0,0\n"),
+             Contains("cols.csv:2:") && Contains("11 values"));
+  CHECK_THAT(bad("num.csv", "0,0,0,0,0,0,0,0,0,0,0,0\n0,0,0,0,0,0,0,0,0,0,x,0\n"),
+             Contains("num.csv:2:") && Contains("column 11"));
   CHECK_THAT(bad("empty.csv", "\n\n"), Contains("empty.csv:") && Contains("no rows"));
   spit(dir / "ok.csv", "0,0,0,0,0,0,0,0,0,0,0,0\n");
   spit(dir / "skel.json", "{\"joints\": [{\"index\": 0, \"name\": \"r\", \"parent\": 3, \"offset\": [0, 0, 0]}]}");

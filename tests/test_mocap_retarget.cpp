@@ -21,9 +21,9 @@ namespace {
 
 // The joint names of the MoMask SMPL-22 template (joint map "smpl-bvh"), in SMPL order.
 const char* const kNames[core::kBodyJoints] = {
-    "Hips", "LeftUpLeg", "RightUpLeg", "Spine", "LeftLeg", "RightLeg", "Spine1", "LeftFoot", "RightFoot", "Spine2",
-    "LeftToe", "RightToe", "Neck", "LeftShoulder", "RightShoulder", "Head", "LeftArm", "RightArm", "LeftForeArm",
-    "RightForeArm", "LeftHand", "RightHand"};
+    "Hips",      "LeftUpLeg", "RightUpLeg",  "Spine",        "LeftLeg",  "RightLeg",     "Spine1",        "LeftFoot",
+    "RightFoot", "Spine2",    "LeftToe",     "RightToe",     "Neck",     "LeftShoulder", "RightShoulder", "Head",
+    "LeftArm",   "RightArm",  "LeftForeArm", "RightForeArm", "LeftHand", "RightHand"};
 
 // A BVH of the SMPL neutral skeleton (metres) whose frames are given as per-joint "Z Y X" degrees, root first
 // with its position.
@@ -35,7 +35,8 @@ std::string smpl_bvh(const std::vector<std::vector<double>>& frames) {
     o << pad << (j == 0 ? "ROOT " : "JOINT ") << kNames[j] << "\n" << pad << "{\n";
     const Vec3& off = core::kSmplRestOffsets[j];
     o << pad << "  OFFSET " << off.x() << " " << off.y() << " " << off.z() << "\n";
-    o << pad << "  CHANNELS " << (j == 0 ? "6 Xposition Yposition Zposition " : "3 ") << "Zrotation Yrotation Xrotation\n";
+    o << pad << "  CHANNELS " << (j == 0 ? "6 Xposition Yposition Zposition " : "3 ")
+      << "Zrotation Yrotation Xrotation\n";
     bool leaf = true;
     for (int c = j + 1; c < core::kBodyJoints; ++c) {
       if (core::kSmplParents[c] == j) {
@@ -80,8 +81,8 @@ TEST_CASE("retargeting an SMPL-22 BVH: T-pose is identity, rotations pass throug
   const auto dir = test::temp_dir("mocap_retarget_smpl");
   const Vec3 root(0.3, 0.95, -0.2);
   {
-    std::ofstream(dir / "smpl.bvh") << smpl_bvh({frame(root, {}),                               // T-pose
-                                                 frame(root, {{core::kLElbow, Vec3(0, 90, 0)}}),  // left elbow bent
+    std::ofstream(dir / "smpl.bvh") << smpl_bvh({frame(root, {}),                                   // T-pose
+                                                 frame(root, {{core::kLElbow, Vec3(0, 90, 0)}}),    // left elbow bent
                                                  frame(root, {{core::kPelvis, Vec3(0, 90, 0)}})});  // turned left
   }
   const auto src = mocap::load_bvh((dir / "smpl.bvh").string());

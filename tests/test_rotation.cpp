@@ -19,9 +19,15 @@ std::vector<Mat3> sample_rotations(int n, unsigned seed) {
     axis.normalize();
     double angle;
     switch (i % 4) {
-      case 0: angle = 1e-9 + 1e-6 * u(rng); break;      // near 0
-      case 1: angle = M_PI - 1e-7 * u(rng); break;       // near pi
-      default: angle = M_PI * u(rng); break;
+      case 0:
+        angle = 1e-9 + 1e-6 * u(rng);
+        break;  // near 0
+      case 1:
+        angle = M_PI - 1e-7 * u(rng);
+        break;  // near pi
+      default:
+        angle = M_PI * u(rng);
+        break;
     }
     out.push_back(Eigen::AngleAxisd(angle, axis).toRotationMatrix());
   }

@@ -137,11 +137,11 @@ TEST_CASE("VQ-VAE config errors name file, line and key", "[vqvae][config]") {
       CHECK(e.key() == key);
     }
   };
-  expect_error("width: 64\nwidht: 3\n", 2, "widht");                     // typo = unknown key
+  expect_error("width: 64\nwidht: 3\n", 2, "widht");  // typo = unknown key
   expect_error("mode: part\ntrain:\n  lr: 0.1\n  bacth: 3\n", 4, "train.bacth");
-  expect_error("code_dim: many\n", 1, "code_dim");                       // wrong type
+  expect_error("code_dim: many\n", 1, "code_dim");  // wrong type
   expect_error("width: 64\nmode: hybrid\n", 2, "mode");
-  expect_error("part_dims: [7, 60, 48, 48, 50]\n", 1, "part_dims");      // must match the split
+  expect_error("part_dims: [7, 60, 48, 48, 50]\n", 1, "part_dims");  // must match the split
   expect_error("train:\n  batch: 0\n", 2, "train.batch");
   expect_error("ema_decay: 1.5\n", 1, "ema_decay");
   expect_error("train:\n  lr_schedule: linear\n", 2, "train.lr_schedule");

@@ -45,8 +45,8 @@ int64_t expected_parameters(const VqvaeConfig& c) {
   for (int64_t in : dims) {
     total += conv_params(in, w, 3) + c.down_t * (conv_params(w, w, 4) + resnet) + conv_params(w, c.code_dim, 3);
   }
-  total += conv_params(c.latent_channels(), w, 3) + c.down_t * (resnet + conv_params(w, w, 3)) +
-           conv_params(w, w, 3) + conv_params(w, 263, 3);
+  total += conv_params(c.latent_channels(), w, 3) + c.down_t * (resnet + conv_params(w, w, 3)) + conv_params(w, w, 3) +
+           conv_params(w, 263, 3);
   return total;
 }
 
@@ -126,7 +126,7 @@ TEST_CASE("dead codes are re-seeded from the encoder outputs in training", "[vqv
   QuantizerEMAReset q(4, 3, 0.99);
   q->train();
   const auto z0 = torch::randn({2, 3, 4});  // 8 rows
-  q->forward(z0);  // initialises from z0's rows and updates
+  q->forward(z0);                           // initialises from z0's rows and updates
   // Make code 3 dead and far from everything.
   {
     torch::NoGradGuard ng;

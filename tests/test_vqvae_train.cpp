@@ -88,7 +88,8 @@ TEST_CASE("a tiny VQ-VAE overfits one batch", "[vqvae][train]") {
   CHECK(std::isfinite(res.val.mpjpe_mm));
 
   // The directory is complete and self-describing.
-  for (const char* f : {kVqvaeConfigFile, kVqvaeWeightsFile, kVqvaeMeanFile, kVqvaeStdFile, kVqvaeInfoFile, "train.log"}) {
+  for (const char* f :
+       {kVqvaeConfigFile, kVqvaeWeightsFile, kVqvaeMeanFile, kVqvaeStdFile, kVqvaeInfoFile, "train.log"}) {
     CHECK(fs::exists(dir / f));
   }
   CHECK_FALSE(fs::exists(dir / "checkpoint"));
@@ -174,7 +175,7 @@ TEST_CASE("resume continues at the same step with the uninterrupted run's result
   cfg.train.log_every = 4;
   cfg.train.val_every = 3;
   cfg.train.joint_loss_weight = 0.5;
-  cfg.train.lr_schedule = "cosine";  // a function of the step: the resumed run continues the same curve
+  cfg.train.lr_schedule = "cosine";         // a function of the step: the resumed run continues the same curve
   const auto train = synthetic(10, 16, 3);  // 2 steps per epoch: reshuffles are crossed
   const auto val = synthetic(3, 16, 4);
   VqvaeTrainOptions opt;
@@ -249,14 +250,15 @@ TEST_CASE("cpu preset training speed", "[.bench]") {
       adam.zero_grad();
       loss.backward();
       adam.step();
-      if (s >= warmup) ms.push_back(1000 * std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+      if (s >= warmup)
+        ms.push_back(1000 * std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
     }
     std::sort(ms.begin(), ms.end());
     double mean = 0;
     for (double v : ms) mean += v / ms.size();
-    std::cout << "cpu preset: " << m->parameter_count() << " parameters, batch " << cfg.train.batch
-              << " x 148 frames, " << threads << " thread(s): median " << ms[ms.size() / 2] << " ms/step ("
-              << 1000 / ms[ms.size() / 2] << " steps/s), mean " << mean << " ms, min " << ms.front() << " ms\n";
+    std::cout << "cpu preset: " << m->parameter_count() << " parameters, batch " << cfg.train.batch << " x 148 frames, "
+              << threads << " thread(s): median " << ms[ms.size() / 2] << " ms/step (" << 1000 / ms[ms.size() / 2]
+              << " steps/s), mean " << mean << " ms, min " << ms.front() << " ms\n";
   }
 }
 
@@ -292,5 +294,6 @@ TEST_CASE("--init starts from a trained model's weights and records it; other ar
   auto other = more;
   other.code_dim = 4;
   opt.out_dir = test::temp_dir("vqvae_init_c").string();
-  CHECK_THROWS_WITH(train_vqvae(other, x, x, kMean, kStd, opt), Catch::Contains("--init") && Catch::Contains(dir_a.string()));
+  CHECK_THROWS_WITH(train_vqvae(other, x, x, kMean, kStd, opt),
+                    Catch::Contains("--init") && Catch::Contains(dir_a.string()));
 }

@@ -69,9 +69,10 @@ bool valid_sample(const stream::ImuSample& s) {
 void IngestSink::push_imu(const stream::ImuSample& s) {
   if (!valid_sample(s)) {
     if (invalid_.fetch_add(1, std::memory_order_relaxed) == 0) {
-      spdlog::warn("sensor {} (location index {}): refused a sample with a non-finite value, a non-unit "
-                   "orientation or an unknown location; further ones are only counted (invalid_sample)",
-                   s.sensor_id, static_cast<int>(core::index_of(s.location)));
+      spdlog::warn(
+          "sensor {} (location index {}): refused a sample with a non-finite value, a non-unit "
+          "orientation or an unknown location; further ones are only counted (invalid_sample)",
+          s.sensor_id, static_cast<int>(core::index_of(s.location)));
     }
     return;
   }

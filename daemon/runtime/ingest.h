@@ -29,8 +29,8 @@ struct IngestCounters {
   std::array<stream::QueueCounters, core::kNumImuLocations> imu{};  // per location ring
   stream::QueueCounters camera;
   stream::QueueCounters events;
-  uint64_t waits = 0;     // lossless pushes that had to wait for room
-  uint64_t invalid = 0;   // IMU samples refused at the sink (see IngestSink::push_imu)
+  uint64_t waits = 0;    // lossless pushes that had to wait for room
+  uint64_t invalid = 0;  // IMU samples refused at the sink (see IngestSink::push_imu)
 };
 
 // Thread-safe sink for every source (driver threads push, the pipeline thread drains).

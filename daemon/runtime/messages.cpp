@@ -195,9 +195,9 @@ std::string status_summary(const v1::Status& s) {
       s.model_latency().p50_ms(), s.model_latency().p99_ms());
   for (const auto& x : s.sensors()) {
     out += fmt::format("\n  {:<3} id={} {} {} rate={:.1f}Hz samples={} ring_drops={} seq_gaps={} late={} age={:.0f}ms",
-                       location_text(x.location()), x.sensor_id(),
-                       x.driver(), x.present() ? (x.calibrated() ? "present,calibrated" : "present") : "absent",
-                       x.rate_hz(), x.samples(), x.ring_drops(), x.seq_gaps(), x.late(), x.last_sample_age_ms());
+                       location_text(x.location()), x.sensor_id(), x.driver(),
+                       x.present() ? (x.calibrated() ? "present,calibrated" : "present") : "absent", x.rate_hz(),
+                       x.samples(), x.ring_drops(), x.seq_gaps(), x.late(), x.last_sample_age_ms());
   }
   if (s.recording().active()) {
     out += fmt::format("\n  recording {} records={} bytes={}", s.recording().path(), s.recording().records(),
@@ -219,8 +219,8 @@ std::string imu_summary(const v1::ImuFrame& f) {
   std::string out =
       fmt::format("imu seq={} frame={} present={}", f.seq(), f.frame_index(), mask_text(f.present_sensors()));
   for (const auto& r : f.readings()) {
-    out += fmt::format(" {}:acc=({:+.2f},{:+.2f},{:+.2f})", location_text(r.location()),
-                       r.acc_world_mps2().x(), r.acc_world_mps2().y(), r.acc_world_mps2().z());
+    out += fmt::format(" {}:acc=({:+.2f},{:+.2f},{:+.2f})", location_text(r.location()), r.acc_world_mps2().x(),
+                       r.acc_world_mps2().y(), r.acc_world_mps2().z());
   }
   return out;
 }

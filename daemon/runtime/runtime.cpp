@@ -104,9 +104,10 @@ Runtime::Runtime(RuntimeOptions opt)
   for (const auto& s : imu_sources_) {
     if (live_clock_ && !s->live_stamps()) {
       // A sim at speed 4 stamps 4 s of motion per second: now - t_ns would read as a negative latency.
-      spdlog::info("{}: its stamps are not this machine's clock now (recorded, virtual or paced off real time); "
-                   "sample-to-publish latency is not measured",
-                   s->name());
+      spdlog::info(
+          "{}: its stamps are not this machine's clock now (recorded, virtual or paced off real time); "
+          "sample-to-publish latency is not measured",
+          s->name());
       live_clock_ = false;
     }
   }
@@ -269,7 +270,8 @@ void Runtime::shutdown_in_order(const std::string& reason) {
 std::string Runtime::submit(std::shared_ptr<Command> c) {
   auto fut = c->done.get_future();
   if (stopping_.load() || input_done_.load()) return "the daemon is shutting down";
-  if (!commands_.try_push(c)) return commands_.closed() ? "the daemon is shutting down" : "busy: too many commands queued";
+  if (!commands_.try_push(c))
+    return commands_.closed() ? "the daemon is shutting down" : "busy: too many commands queued";
   sink_->wake();
   const auto timeout = std::chrono::nanoseconds(core::s_to_ns(cfg_.publish.control_timeout_s));
   if (fut.wait_for(timeout) == std::future_status::ready) return fut.get();
@@ -527,18 +529,20 @@ void Runtime::handle_batch(std::vector<IngestItem>& batch, bool last) {
       const int i = core::index_of(s->location);
       if (live_clock_ && s->host_t_ns > now_ns + kMaxFutureStampNs) {
         if (work_.future_samples++ == 0) {
-          spdlog::warn("{}: refused a sample stamped {:.3f} s ahead of this machine's clock; further ones are "
-                       "only counted (future_sample)",
-                       loc_code(i), core::ns_to_s(s->host_t_ns - now_ns));
+          spdlog::warn(
+              "{}: refused a sample stamped {:.3f} s ahead of this machine's clock; further ones are "
+              "only counted (future_sample)",
+              loc_code(i), core::ns_to_s(s->host_t_ns - now_ns));
         }
         continue;
       }
       auto& sb = work_.sensors[i];
       if (last_seq_[i] && (s->seq > *last_seq_[i] + kSeqResetJump || s->seq + kSeqResetJump < *last_seq_[i])) {
         if (work_.seq_resets++ == 0) {
-          spdlog::warn("{}: sequence number jumped from {} to {}: taken as a counter reset (seq_reset), not as "
-                       "lost samples; further ones are only counted",
-                       loc_code(i), *last_seq_[i], s->seq);
+          spdlog::warn(
+              "{}: sequence number jumped from {} to {}: taken as a counter reset (seq_reset), not as "
+              "lost samples; further ones are only counted",
+              loc_code(i), *last_seq_[i], s->seq);
         }
         last_seq_[i] = s->seq;
       } else if (last_seq_[i] && s->seq > *last_seq_[i] + 1) {

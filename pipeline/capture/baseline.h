@@ -1,4 +1,5 @@
-// The IMUPoser network retrained on our data as the peer baseline: 60-d IMU frames -> normalised 263-d features (libtorch).
+// The IMUPoser network retrained on our data as the peer baseline: 60-d IMU frames -> normalised 263-d features
+// (libtorch).
 #pragma once
 
 #include <torch/nn/module.h>

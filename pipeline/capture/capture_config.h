@@ -1,4 +1,5 @@
-// Sizes and training settings of the multi-modal encoder and the IMUPoser baseline: plain structs <-> YAML/JSON (no libtorch).
+// Sizes and training settings of the multi-modal encoder and the IMUPoser baseline: plain structs <-> YAML/JSON (no
+// libtorch).
 #pragma once
 
 #include <cstdint>
@@ -13,16 +14,16 @@ namespace ego4o::capture {
 
 // Shared by both trainers, so that the peer baseline gets the same data, subsets and budget.
 struct CaptureTrainSettings {
-  double lr = 1e-4;             // Adam (ego4o-code.md §2: constant; the baseline preset uses IMUPoser's 3e-4)
+  double lr = 1e-4;                      // Adam (ego4o-code.md §2: constant; the baseline preset uses IMUPoser's 3e-4)
   std::string lr_schedule = "constant";  // or "cosine": lr -> lr_min over the run's total steps (model/lr_schedule.h)
   double lr_min = 0.0;
   int batch = 128;
-  int epochs = 25;              // used when steps == 0; an epoch = floor(train windows / batch) steps
-  int steps = 0;                // optimiser steps; > 0 overrides epochs
-  uint64_t seed = 1234;         // torch::manual_seed, the window sampler and the setup draws
-  std::string setups = "train"; // what each training sample's active set is drawn from, uniformly (imu_setups.h)
-  bool noisy_input = true;      // train on imu_noisy when the dataset has it (else clean imu)
-  double grad_clip = 0.0;       // max global gradient norm; 0 = off (neither the code nor IMUPoser clips)
+  int epochs = 25;               // used when steps == 0; an epoch = floor(train windows / batch) steps
+  int steps = 0;                 // optimiser steps; > 0 overrides epochs
+  uint64_t seed = 1234;          // torch::manual_seed, the window sampler and the setup draws
+  std::string setups = "train";  // what each training sample's active set is drawn from, uniformly (imu_setups.h)
+  bool noisy_input = true;       // train on imu_noisy when the dataset has it (else clean imu)
+  double grad_clip = 0.0;        // max global gradient norm; 0 = off (neither the code nor IMUPoser clips)
   // Decay of an exponential moving average of the weights, kept from step weight_ema_start on; validation
   // reports both, and the model written at the end holds the average. 0 = off (the paper and IMUPoser).
   double weight_ema = 0.0;
@@ -42,22 +43,22 @@ enum class EncoderLoss {
 // The multi-modal encoder of ego4o-code.md §2 (defaults = the `paper` preset).
 struct EncoderConfig {
   std::string name;
-  int d_model = 512;          // width of the first stack and of every input token
+  int d_model = 512;  // width of the first stack and of every input token
   int heads = 4;
   int layers1 = 4;
   int ffn1 = 2048;
-  int width2 = 256;           // Linear d_model -> width2, then the second stack
+  int width2 = 256;  // Linear d_model -> width2, then the second stack
   int heads2 = 4;
   int layers2 = 3;
   int ffn2 = 1024;
-  double dropout = 0.1;       // in every layer and after the positional encoding
-  int text_dim = 512;         // CLIP ViT-B/32 pooled text feature (zeros until a later issue fills it)
-  int image_dim = 512;        // CLIP ViT-B/32 image feature (zeros until a later issue fills it)
+  double dropout = 0.1;         // in every layer and after the positional encoding
+  int text_dim = 512;           // CLIP ViT-B/32 pooled text feature (zeros until a later issue fills it)
+  int image_dim = 512;          // CLIP ViT-B/32 image feature (zeros until a later issue fills it)
   bool slot_embedding = false;  // a learned per-slot vector added to the IMU tokens (the code has none)
-  int max_token_steps = 64;   // length of the sinusoidal table: 2 + 6 * steps positions
-  double gumbel_tau = 1.0;    // training: hard Gumbel-softmax, straight-through into the frozen decoder
+  int max_token_steps = 64;     // length of the sinusoidal table: 2 + 6 * steps positions
+  double gumbel_tau = 1.0;      // training: hard Gumbel-softmax, straight-through into the frozen decoder
   EncoderLoss loss = EncoderLoss::kCode;
-  double lambda = 1.0;        // weight of the reconstruction term
+  double lambda = 1.0;  // weight of the reconstruction term
   // How the reconstruction term turns logits into decoder latents: "gumbel" (hard Gumbel-softmax, straight-through;
   // the paper and the code) or "expected" (the softmax-weighted codebook mean, the daemon's decoding at run time).
   std::string recon_latents = "gumbel";
@@ -70,13 +71,13 @@ struct EncoderConfig {
 // IMUPoser's network (imu-synthesis.md §3), retrained on our data as the peer baseline.
 struct BaselineConfig {
   std::string name;
-  int input_dim = 60;          // 5 sites x (acc/30 (3) + R row-major (9))
-  int hidden = 512;            // Linear 60 -> hidden + ReLU, LSTM width per direction
+  int input_dim = 60;  // 5 sites x (acc/30 (3) + R row-major (9))
+  int hidden = 512;    // Linear 60 -> hidden + ReLU, LSTM width per direction
   int layers = 2;
   bool bidirectional = true;
-  double input_dropout = 0.2;  // on the 60-d input (TransPose/IMUPoser RNN)
+  double input_dropout = 0.2;      // on the 60-d input (TransPose/IMUPoser RNN)
   double joint_loss_weight = 1.0;  // x MSE of root-relative joints (m) from recover_from_ric, beside the feature MSE
-  CaptureTrainSettings train;  // lr default 3e-4 (IMUPoser)
+  CaptureTrainSettings train;      // lr default 3e-4 (IMUPoser)
 };
 
 std::string to_string(EncoderLoss loss);  // "code" | "paper"

@@ -90,7 +90,8 @@ struct SplitViews {
 
 SplitViews views(const dataset::Split& s, bool noisy, int multiple) {
   if (s.windows <= 0) throw std::invalid_argument("evaluate: the split has no windows");
-  if (noisy && s.imu_noisy.empty()) throw std::invalid_argument("evaluate: noisy inputs asked, the split has no imu_noisy");
+  if (noisy && s.imu_noisy.empty())
+    throw std::invalid_argument("evaluate: noisy inputs asked, the split has no imu_noisy");
   const int64_t n = s.windows, t = s.frames, tm = t - t % multiple;
   if (tm <= 0) throw std::invalid_argument("evaluate: windows shorter than one token step");
   const auto& imu = noisy ? s.imu_noisy : s.imu;
@@ -129,8 +130,9 @@ PoseSummary mean_of(const std::vector<const PoseSummary*>& items, const std::str
 }  // namespace
 
 json CaptureReport::to_json() const {
-  json j = {{"model", model}, {"noisy", noisy},       {"fps", fps},        {"windows_per_setup", windows},
-            {"frames", frames}, {"seconds", seconds}, {"setups", json::object()}};
+  json j = {
+      {"model", model},     {"noisy", noisy},          {"fps", fps}, {"windows_per_setup", windows}, {"frames", frames},
+      {"seconds", seconds}, {"setups", json::object()}};
   // The layout: {"setups": {"H": {...}, ..., "all": {...}}, "mean": {...}} (mean over the 24).
   for (const auto& s : setups) j["setups"][s.name] = capture::to_json(s);
   if (mean_paper) j["mean"] = capture::to_json(*mean_paper);
@@ -138,8 +140,8 @@ json CaptureReport::to_json() const {
 }
 
 std::string CaptureReport::to_markdown() const {
-  std::string out = fmt::format("{}: {} windows x {} frames at {} fps per setup, {} inputs\n\n", model, windows,
-                                frames, fps, noisy ? "noisy" : "clean");
+  std::string out = fmt::format("{}: {} windows x {} frames at {} fps per setup, {} inputs\n\n", model, windows, frames,
+                                fps, noisy ? "noisy" : "clean");
   out += kTableHead;
   for (const auto& s : setups) out += row(s);  // "all" (the five) is one of them
   if (mean_paper) out += row(*mean_paper);
@@ -200,8 +202,8 @@ CaptureReport evaluate_capture(const FeaturePredictor& predict, const at::Tensor
     sum.mask = setup.mask;
     sum.feature_mse = mse_sum / std::max<double>(1.0, static_cast<double>(windows.size()));
     if (opt.log_progress) {
-      spdlog::info("eval {} {}: mpjpe {:.2f} mm, pa {:.2f} mm, jitter {:.3f} km/s^3 ({:.1f} s)", model_name,
-                   setup.name, sum.mpjpe_mm, sum.pa_mpjpe_mm, sum.jitter_km_s3,
+      spdlog::info("eval {} {}: mpjpe {:.2f} mm, pa {:.2f} mm, jitter {:.3f} km/s^3 ({:.1f} s)", model_name, setup.name,
+                   sum.mpjpe_mm, sum.pa_mpjpe_mm, sum.jitter_km_s3,
                    std::chrono::duration<double>(Clock::now() - ts).count());
     }
     rep.setups.push_back(sum);
@@ -212,9 +214,8 @@ CaptureReport evaluate_capture(const FeaturePredictor& predict, const at::Tensor
     if (s.mask == core::kAllImus) rep.all_five = s;
   }
   if (!paper.empty()) {
-    rep.mean_paper = mean_of(paper, paper.size() == paper_setups().size()
-                                        ? std::string("mean-24")
-                                        : fmt::format("mean-{}-of-24", paper.size()));
+    rep.mean_paper = mean_of(paper, paper.size() == paper_setups().size() ? std::string("mean-24")
+                                                                          : fmt::format("mean-{}-of-24", paper.size()));
   }
   rep.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
   return rep;
@@ -226,8 +227,10 @@ CaptureReport evaluate_capture(CaptureModel& model, const dataset::Split& split,
     return predict_features(model, imu, active, opt.decoding);
   };
   std::string name = to_string(model.kind);
-  if (model.kind == CaptureKind::kEncoder && !model.encoder_config.name.empty()) name += " " + model.encoder_config.name;
-  if (model.kind == CaptureKind::kBaseline && !model.baseline_config.name.empty()) name += " " + model.baseline_config.name;
+  if (model.kind == CaptureKind::kEncoder && !model.encoder_config.name.empty())
+    name += " " + model.encoder_config.name;
+  if (model.kind == CaptureKind::kBaseline && !model.baseline_config.name.empty())
+    name += " " + model.baseline_config.name;
   if (model.kind == CaptureKind::kEncoder && opt.decoding != CodeDecoding::kArgmax) {
     name += " (" + to_string(opt.decoding) + " codes)";
   }
@@ -255,8 +258,10 @@ json ReconReport::to_json() const {
 std::string ReconReport::to_markdown() const {
   std::string out = fmt::format("VQ-VAE reconstruction on {} windows x {} frames at {} fps{}\n\n", windows, frames, fps,
                                 continuous_latents ? ", decoded from the continuous latents (quantiser bypassed)" : "");
-  out += "| description | MPJPE mm | PA-MPJPE mm | global mm | jitter km/s^3 | GT jitter km/s^3 | root drift m/s | windows |\n"
-         "| --- | --- | --- | --- | --- | --- | --- | --- |\n";
+  out +=
+      "| description | MPJPE mm | PA-MPJPE mm | global mm | jitter km/s^3 | GT jitter km/s^3 | root drift m/s | "
+      "windows |\n"
+      "| --- | --- | --- | --- | --- | --- | --- | --- |\n";
   out += row(overall);
   for (const auto& d : per_description) out += row(d);
   out += "\ncodes used per part:";
@@ -296,7 +301,8 @@ ReconReport evaluate_reconstruction(model::VqvaeImpl& vqvae, const at::Tensor& m
     const auto idx = torch::tensor(ids, torch::kLong);
     const auto x = model::normalise_features(v.features.index_select(0, idx), mean, stdv);
     const auto codes = vqvae.encode(x);  // [B, P, T']
-    const auto recon = opt.continuous_latents ? vqvae.decode_latents(vqvae.encode_latents(x)) : vqvae.decode_indices(codes);
+    const auto recon =
+        opt.continuous_latents ? vqvae.decode_latents(vqvae.encode_latents(x)) : vqvae.decode_indices(codes);
     for (int p = 0; p < vqvae.num_parts(); ++p) {
       const auto c = codes.select(1, p).contiguous().to(torch::kLong);
       const int64_t* cp = c.data_ptr<int64_t>();
@@ -390,8 +396,9 @@ void CaptureDumpWriter::close() {
                   {"joints", 22},
                   {"window_ids", ids_},
                   {"data", name_ + ".f32"},
-                  {"layout", "float32 little-endian, C order [windows][2][frames][22][3]; [i][0] ground truth, "
-                             "[i][1] prediction"},
+                  {"layout",
+                   "float32 little-endian, C order [windows][2][frames][22][3]; [i][0] ground truth, "
+                   "[i][1] prediction"},
                   {"units", "m, the dataset's aligned global frame (Y up)"}};
   const auto file = (fs::path(dir_) / (name_ + ".json")).string();
   std::ofstream f(file);

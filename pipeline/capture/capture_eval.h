@@ -29,43 +29,43 @@ namespace ego4o::capture {
 // Pooled pose metrics of a group of windows (conventions.md "Metrics", core::PoseMetrics) on the 22 joints
 // of recover_from_ric(de-normalised prediction) against the dataset's GT joints.
 struct PoseSummary {
-  std::string name;         // setup ("LW+RW", "all"), "mean-24", a description, "all windows"
-  core::ImuMask mask = 0;   // setups only
+  std::string name;        // setup ("LW+RW", "all"), "mean-24", a description, "all windows"
+  core::ImuMask mask = 0;  // setups only
   int64_t windows = 0;
   long frames = 0;
-  double mpjpe_mm = 0;          // root-relative (the paper's MPJPE)
-  double pa_mpjpe_mm = 0;       // per-frame similarity Procrustes
-  double global_mpjpe_mm = 0;   // no alignment
-  double jitter_km_s3 = 0;      // prediction, real fps
+  double mpjpe_mm = 0;         // root-relative (the paper's MPJPE)
+  double pa_mpjpe_mm = 0;      // per-frame similarity Procrustes
+  double global_mpjpe_mm = 0;  // no alignment
+  double jitter_km_s3 = 0;     // prediction, real fps
   double gt_jitter_km_s3 = 0;
   double root_drift_m_per_s = 0;
-  double feature_mse = 0;       // normalised features vs GT (a model-space diagnostic)
+  double feature_mse = 0;  // normalised features vs GT (a model-space diagnostic)
 };
 PoseSummary summarise(const core::PoseMetrics& m, const std::string& name, int64_t windows);
 nlohmann::json to_json(const PoseSummary& s);
 
 struct CaptureEvalOptions {
   std::vector<ImuSetup> setups = training_setups();  // the 24 and all five; every window runs under each
-  bool noisy = false;           // evaluate on imu_noisy (the split must have it) instead of clean imu
+  bool noisy = false;  // evaluate on imu_noisy (the split must have it) instead of clean imu
   int64_t batch = 32;
-  int64_t max_windows = 0;      // > 0: an evenly spaced subset of this many windows (the same for every setup)
+  int64_t max_windows = 0;  // > 0: an evenly spaced subset of this many windows (the same for every setup)
   CodeDecoding decoding = CodeDecoding::kArgmax;
-  std::string dump_dir;         // non-empty: write one dump per setup there (CaptureDumpWriter)
-  bool log_progress = false;    // one spdlog line per setup
+  std::string dump_dir;       // non-empty: write one dump per setup there (CaptureDumpWriter)
+  bool log_progress = false;  // one spdlog line per setup
 };
 
 struct CaptureReport {
-  std::string model;            // kind / description of what was evaluated
+  std::string model;  // kind / description of what was evaluated
   bool noisy = false;
   double fps = 0;
-  int64_t windows = 0;          // per setup
-  int frames = 0;               // per window
+  int64_t windows = 0;  // per setup
+  int frames = 0;       // per window
   double seconds = 0;
-  std::vector<PoseSummary> setups;         // in the order asked
-  std::optional<PoseSummary> mean_paper;   // unweighted mean over the evaluated setups of the 24 ("mean-24" when all)
-  std::optional<PoseSummary> all_five;     // the "all" setup, when evaluated
+  std::vector<PoseSummary> setups;        // in the order asked
+  std::optional<PoseSummary> mean_paper;  // unweighted mean over the evaluated setups of the 24 ("mean-24" when all)
+  std::optional<PoseSummary> all_five;    // the "all" setup, when evaluated
   nlohmann::json to_json() const;
-  std::string to_markdown() const;         // one row per setup, then the mean and all five
+  std::string to_markdown() const;  // one row per setup, then the mean and all five
 };
 
 // Predicts normalised features [B, T, 263] for raw imu [B, T, 5, 12] under `active` [B, 5]; `windows` are

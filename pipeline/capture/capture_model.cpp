@@ -107,8 +107,9 @@ void save_encoder_model(const std::string& dir_str, MultiModalEncoderImpl& encod
                      {"slots", 6},
                      {"frames_per_token", kFramesPerToken},
                      {"token_values", kTokenValues},
-                     {"token_layout", "text 0, image 1, slot s of step t at 2 + 6t + s; slot 0 root (zeros), 1 H, 2 LW, "
-                                      "3 RW, 4 LP, 5 RP; per slot 4 frames x (acc/30 (3), R first two rows (6))"}};
+                     {"token_layout",
+                      "text 0, image 1, slot s of step t at 2 + 6t + s; slot 0 root (zeros), 1 H, 2 LW, "
+                      "3 RW, 4 LP, 5 RP; per slot 4 frames x (acc/30 (3), R first two rows (6))"}};
   json cfg;
   encoder_config_to_json(encoder.config(), cfg);
   info["encoder"]["config_values"] = cfg;
@@ -205,9 +206,12 @@ std::string find_vqvae_dir(const std::string& dir_str) {
 
 at::Tensor latents_from_logits(const model::VqvaeImpl& vqvae, const at::Tensor& logits, CodeDecoding decoding) {
   switch (decoding) {
-    case CodeDecoding::kArgmax: return vqvae.dequantize(argmax_codes(logits));
-    case CodeDecoding::kSample: return vqvae.dequantize(sampled_codes(logits));
-    case CodeDecoding::kExpected: return codes_to_latents(torch::softmax(logits, -1), vqvae);
+    case CodeDecoding::kArgmax:
+      return vqvae.dequantize(argmax_codes(logits));
+    case CodeDecoding::kSample:
+      return vqvae.dequantize(sampled_codes(logits));
+    case CodeDecoding::kExpected:
+      return codes_to_latents(torch::softmax(logits, -1), vqvae);
   }
   throw std::logic_error("latents_from_logits: unknown decoding");
 }
@@ -221,9 +225,12 @@ CodeDecoding parse_code_decoding(const std::string& name) {
 
 std::string to_string(CodeDecoding d) {
   switch (d) {
-    case CodeDecoding::kArgmax: return "argmax";
-    case CodeDecoding::kSample: return "sample";
-    case CodeDecoding::kExpected: return "expected";
+    case CodeDecoding::kArgmax:
+      return "argmax";
+    case CodeDecoding::kSample:
+      return "sample";
+    case CodeDecoding::kExpected:
+      return "expected";
   }
   return "?";
 }
@@ -264,8 +271,8 @@ at::Tensor predict_features(CaptureModel& m, const at::Tensor& imu, const at::Te
   return out;
 }
 
-at::Tensor predict_features_tail(CaptureModel& m, const at::Tensor& imu, const at::Tensor& active,
-                                 int64_t tail_frames, CodeDecoding decoding) {
+at::Tensor predict_features_tail(CaptureModel& m, const at::Tensor& imu, const at::Tensor& active, int64_t tail_frames,
+                                 CodeDecoding decoding) {
   torch::NoGradGuard ng;
   if (m.kind != CaptureKind::kEncoder || !m.encoder || !m.vqvae) {
     throw std::logic_error("predict_features_tail: needs a loaded encoder model");

@@ -1,4 +1,5 @@
-// Capture model directories (encoder + its VQ-VAE, or the baseline): save, load in one call, and predict features (libtorch).
+// Capture model directories (encoder + its VQ-VAE, or the baseline): save, load in one call, and predict features
+// (libtorch).
 #pragma once
 
 #include <ATen/core/Tensor.h>
@@ -14,7 +15,7 @@
 namespace ego4o::model {
 class VqvaeImpl;
 struct LoadedVqvae;
-}
+}  // namespace ego4o::model
 
 namespace ego4o::capture {
 
@@ -23,7 +24,8 @@ namespace ego4o::capture {
 //                                {"format": "ego4o-model", "kind": "encoder", "encoder": {"config":
 //                                "encoder/config.yaml", "weights": "encoder/weights.pt"}, "vqvae": {"dir": "vqvae",
 //                                "source": <the VQ-VAE trained against>, "weights_fnv1a64": ...}, sizes, parameter
-//                                count, "training": provenance (dataset manifest sha256, steps, seconds, final metrics)}
+//                                count, "training": provenance (dataset manifest sha256, steps, seconds, final
+//                                metrics)}
 //   MODEL_DIR/encoder/config.yaml  every EncoderConfig key        MODEL_DIR/encoder/weights.pt  the module
 //   MODEL_DIR/vqvae/             a complete VQ-VAE directory (vqvae_io.h), copied byte for byte: the frozen decoder,
 //                                the codebooks and the feature mean/std the encoder was trained against
@@ -49,8 +51,8 @@ at::Tensor latents_from_logits(const model::VqvaeImpl& vqvae, const at::Tensor& 
 struct CaptureModel {
   std::string dir;  // empty for a model that only lives in memory
   CaptureKind kind = CaptureKind::kEncoder;
-  nlohmann::json info;        // model.json
-  at::Tensor mean, std;       // [263] normalisation of the features the model predicts
+  nlohmann::json info;   // model.json
+  at::Tensor mean, std;  // [263] normalisation of the features the model predicts
   // kind == kEncoder
   EncoderConfig encoder_config;
   MultiModalEncoder encoder{nullptr};

@@ -19,7 +19,8 @@ namespace {
 
 nn::TransformerEncoder make_stack(int64_t d, int64_t heads, int64_t ffn, double dropout, int64_t layers) {
   // libtorch 1.13's layer is post-LN and sequence-first [S, B, E]; ReLU is set explicitly (the default too).
-  auto layer = nn::TransformerEncoderLayerOptions(d, heads).dim_feedforward(ffn).dropout(dropout).activation(torch::kReLU);
+  auto layer =
+      nn::TransformerEncoderLayerOptions(d, heads).dim_feedforward(ffn).dropout(dropout).activation(torch::kReLU);
   return nn::TransformerEncoder(nn::TransformerEncoderOptions(layer, layers));
 }
 
@@ -28,7 +29,8 @@ nn::TransformerEncoder make_stack(int64_t d, int64_t heads, int64_t ffn, double 
 at::Tensor sinusoidal_table(int64_t positions, int64_t dim) {
   auto pe = torch::zeros({positions, dim}, torch::kFloat);
   const auto pos = torch::arange(positions, torch::kFloat).unsqueeze(1);
-  const auto div = torch::exp(torch::arange(0, dim, 2, torch::kFloat) * (-std::log(10000.0) / static_cast<double>(dim)));
+  const auto div =
+      torch::exp(torch::arange(0, dim, 2, torch::kFloat) * (-std::log(10000.0) / static_cast<double>(dim)));
   pe.index_put_({torch::indexing::Slice(), torch::indexing::Slice(0, torch::indexing::None, 2)}, torch::sin(pos * div));
   const int64_t odd = dim / 2;  // cos channels: 1, 3, ... (dim odd: one fewer than the sin channels)
   pe.index_put_({torch::indexing::Slice(), torch::indexing::Slice(1, torch::indexing::None, 2)},
@@ -64,7 +66,8 @@ MultiModalEncoderImpl::MultiModalEncoderImpl(const EncoderConfig& cfg, int64_t c
 at::Tensor MultiModalEncoderImpl::forward(const at::Tensor& tokens, const at::Tensor& text, const at::Tensor& image) {
   if (!tokens.defined() || tokens.dim() != 4 || tokens.size(2) != core::kNumSlots || tokens.size(3) != kTokenValues) {
     std::ostringstream s;
-    s << "MultiModalEncoder: tokens must be [B, S, 6, 36], got " << (tokens.defined() ? tokens.sizes() : at::IntArrayRef{});
+    s << "MultiModalEncoder: tokens must be [B, S, 6, 36], got "
+      << (tokens.defined() ? tokens.sizes() : at::IntArrayRef{});
     throw std::invalid_argument(s.str());
   }
   const int64_t b = tokens.size(0), steps = tokens.size(1);
@@ -133,7 +136,7 @@ at::Tensor codes_to_latents(const at::Tensor& weights, const model::VqvaeImpl& v
   std::vector<at::Tensor> parts;
   parts.reserve(static_cast<size_t>(vqvae.num_parts()));
   for (int p = 0; p < vqvae.num_parts(); ++p) {
-    const auto cb = vqvae.codebook(p).detach().to(weights.dtype());  // [K, d]
+    const auto cb = vqvae.codebook(p).detach().to(weights.dtype());            // [K, d]
     parts.push_back(torch::matmul(weights.select(1, p), cb).transpose(1, 2));  // [B, d, S]
   }
   return torch::cat(parts, 1);

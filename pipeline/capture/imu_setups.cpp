@@ -17,9 +17,8 @@ using core::ImuMask;
 constexpr ImuMask bit(ImuLocation l) { return ImuMask{1} << core::index_of(l); }
 
 // The order locations appear in Table 5's names (LW+RW+LP, LW+LP+H, RW+RP+H ...).
-constexpr std::array<ImuLocation, core::kNumImuLocations> kNameOrder = {ImuLocation::LW, ImuLocation::RW,
-                                                                       ImuLocation::LP, ImuLocation::RP,
-                                                                       ImuLocation::H};
+constexpr std::array<ImuLocation, core::kNumImuLocations> kNameOrder = {
+    ImuLocation::LW, ImuLocation::RW, ImuLocation::LP, ImuLocation::RP, ImuLocation::H};
 
 std::string upper_trimmed(std::string_view s) {
   size_t b = 0, e = s.size();
@@ -32,10 +31,9 @@ std::string upper_trimmed(std::string_view s) {
 
 std::vector<ImuSetup> make_paper() {
   // Table 5's rows, verbatim (seed supplement §7).
-  const char* rows[] = {"H",        "LP",       "LP+H",     "LP+RP",    "LW",       "LW+H",
-                        "LW+LP",    "LW+LP+H",  "LW+LP+RP", "LW+RP",    "LW+RP+H",  "LW+RW",
-                        "LW+RW+H",  "LW+RW+LP", "LW+RW+RP", "RP",       "RP+H",     "RW",
-                        "RW+H",     "RW+LP",    "RW+LP+H",  "RW+LP+RP", "RW+RP",    "RW+RP+H"};
+  const char* rows[] = {"H",        "LP",    "LP+H",    "LP+RP", "LW",      "LW+H",     "LW+LP",    "LW+LP+H",
+                        "LW+LP+RP", "LW+RP", "LW+RP+H", "LW+RW", "LW+RW+H", "LW+RW+LP", "LW+RW+RP", "RP",
+                        "RP+H",     "RW",    "RW+H",    "RW+LP", "RW+LP+H", "RW+LP+RP", "RW+RP",    "RW+RP+H"};
   std::vector<ImuSetup> out;
   for (const char* r : rows) out.push_back(parse_setup(r));
   return out;

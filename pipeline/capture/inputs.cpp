@@ -48,13 +48,14 @@ at::Tensor build_imu_tokens(const at::Tensor& imu, const at::Tensor& active) {
   check_imu(imu, "build_imu_tokens");
   const int64_t b = imu.size(0), t = imu.size(1);
   if (t % kFramesPerToken != 0 || t == 0) {
-    throw std::invalid_argument("build_imu_tokens: frames (" + std::to_string(t) + ") must be a positive multiple of 4");
+    throw std::invalid_argument("build_imu_tokens: frames (" + std::to_string(t) +
+                                ") must be a positive multiple of 4");
   }
   const auto a = expand_active(active, imu, "build_imu_tokens");
   // Multiplying by 0 would keep NaN/inf of an absent sensor's garbage; select instead.
   const auto raw = torch::where(a > 0, imu, torch::zeros({}, imu.options()));
   const auto acc = raw.narrow(-1, 0, 3) / kAccScale;
-  const auto rows = raw.narrow(-1, 3, 6);  // row-major R: its first 6 values are the first two rows
+  const auto rows = raw.narrow(-1, 3, 6);        // row-major R: its first 6 values are the first two rows
   auto per_frame = torch::cat({acc, rows}, -1);  // [B, T, 5, 9]
   per_frame = torch::cat({torch::zeros({b, t, 1, kValuesPerFrame}, per_frame.options()), per_frame}, 2);  // + root
   // [B, T/4, 4, 6, 9] -> [B, T/4, 6, 4, 9] -> frame-major 36 per slot.

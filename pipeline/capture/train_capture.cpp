@@ -136,7 +136,8 @@ SplitTensors split_tensors(const dataset::Split& s, bool noisy, const at::Tensor
     throw std::invalid_argument(std::string(name) + " split: tensor sizes do not match windows x frames");
   }
   auto* imu_p = const_cast<float*>(imu.data());
-  out.imu = torch::from_blob(imu_p, {n, t, dataset::kImuLocations, dataset::kImuValues}, torch::kFloat).narrow(1, 0, t4);
+  out.imu =
+      torch::from_blob(imu_p, {n, t, dataset::kImuLocations, dataset::kImuValues}, torch::kFloat).narrow(1, 0, t4);
   out.joints = torch::from_blob(const_cast<float*>(s.joints.data()), {n, t, 22, 3}, torch::kFloat).narrow(1, 0, t4);
   const auto raw = torch::from_blob(const_cast<float*>(s.features.data()), {n, t, 263}, torch::kFloat).narrow(1, 0, t4);
   out.features = model::normalise_features(raw, mean, std).contiguous();
@@ -150,9 +151,9 @@ struct StepResult {
 };
 
 struct TrainHooks {
-  std::string kind;             // "encoder" | "baseline"
+  std::string kind;  // "encoder" | "baseline"
   torch::nn::Module* module = nullptr;
-  json architecture;            // must match to resume
+  json architecture;  // must match to resume
   std::function<StepResult(size_t pool, const at::Tensor& idx, const at::Tensor& active)> step;
   std::function<CaptureValMetrics()> validate;
 };
@@ -227,7 +228,8 @@ void run_loop(const CaptureTrainSettings& tc, TrainHooks& hooks, const std::vect
     n_train += p.windows();
   }
   const int64_t batch = std::min<int64_t>(tc.batch, pool_windows[0]);
-  if (batch < tc.batch) log.warn("batch {} exceeds the {} training windows; using {}", tc.batch, pool_windows[0], batch);
+  if (batch < tc.batch)
+    log.warn("batch {} exceeds the {} training windows; using {}", tc.batch, pool_windows[0], batch);
   PoolSampler sampler(pool_windows, pool_frames, batch, tc.seed);
   res.pool_steps.assign(pools.size(), 0);
   for (size_t p = 0; pools.size() > 1 && p < pools.size(); ++p) {
@@ -254,8 +256,9 @@ void run_loop(const CaptureTrainSettings& tc, TrainHooks& hooks, const std::vect
       log.warn("the checkpoint keeps no weight average; averaging starts at step {}", step + 1);
     }
     if (!ema && ckpt.files.has_weight_average()) {
-      log.warn("the checkpoint keeps a weight average but train.weight_ema is 0: the model will hold the trained "
-               "weights");
+      log.warn(
+          "the checkpoint keeps a weight average but train.weight_ema is 0: the model will hold the trained "
+          "weights");
     }
   }
   log.info("{} steps ({} per epoch of {} windows, batch {}), lr {} ({}), {} setups drawn uniformly, threads {}", total,
@@ -280,10 +283,11 @@ void run_loop(const CaptureTrainSettings& tc, TrainHooks& hooks, const std::vect
     const auto t0 = Clock::now();
     auto log_val = [&](const char* label, const CaptureValMetrics& v, double dt) {
       if (hooks.kind == "encoder") {
-        log.info("val{} step {} epoch {:.1f}: ce {:.4f} acc {:.2f}% feature mse {:.4f} mpjpe {:.2f} mm argmax, "
-                 "{:.2f} mm expected ({} windows, {:.1f} s)",
-                 label, step, static_cast<double>(step) / epoch_steps, v.ce, 100.0 * v.code_accuracy, v.feature_mse,
-                 v.mpjpe_mm, v.mpjpe_expected_mm, v.windows, dt);
+        log.info(
+            "val{} step {} epoch {:.1f}: ce {:.4f} acc {:.2f}% feature mse {:.4f} mpjpe {:.2f} mm argmax, "
+            "{:.2f} mm expected ({} windows, {:.1f} s)",
+            label, step, static_cast<double>(step) / epoch_steps, v.ce, 100.0 * v.code_accuracy, v.feature_mse,
+            v.mpjpe_mm, v.mpjpe_expected_mm, v.windows, dt);
       } else {
         log.info("val{} step {} epoch {:.1f}: feature mse {:.4f} mpjpe {:.2f} mm ({} windows, {:.1f} s)", label, step,
                  static_cast<double>(step) / epoch_steps, v.feature_mse, v.mpjpe_mm, v.windows, dt);
@@ -331,11 +335,12 @@ void run_loop(const CaptureTrainSettings& tc, TrainHooks& hooks, const std::vect
     if (ema) ema->update(step);
 
     const double l = r.loss.item<double>();
-    if (!std::isfinite(l)) throw std::runtime_error("training diverged: loss " + std::to_string(l) + " at step " +
-                                                    std::to_string(step));
+    if (!std::isfinite(l))
+      throw std::runtime_error("training diverged: loss " + std::to_string(l) + " at step " + std::to_string(step));
     res.loss.push_back(l);
     acc_loss += l;
-    if (acc_terms.empty()) acc_terms = r.terms;
+    if (acc_terms.empty())
+      acc_terms = r.terms;
     else
       for (size_t i = 0; i < r.terms.size() && i < acc_terms.size(); ++i) acc_terms[i].second += r.terms[i].second;
     ++acc_n;
@@ -413,7 +418,8 @@ std::vector<SplitTensors> training_pools(const dataset::Dataset& data, const Cap
                                          const at::Tensor& mean, const at::Tensor& stdv) {
   std::vector<SplitTensors> pools;
   pools.push_back(split_tensors(data.train, noisy, mean, stdv, "train"));
-  for (const auto* extra : opt.extra_train) pools.push_back(split_tensors(extra->train, noisy, mean, stdv, "extra train"));
+  for (const auto* extra : opt.extra_train)
+    pools.push_back(split_tensors(extra->train, noisy, mean, stdv, "extra train"));
   return pools;
 }
 
@@ -487,7 +493,8 @@ CaptureTrainResult train_encoder(const EncoderConfig& cfg, const model::LoadedVq
   {
     const auto dm = torch::from_blob(const_cast<float*>(data.mean.data()), {263}, torch::kFloat);
     const auto ds = torch::from_blob(const_cast<float*>(data.std.data()), {263}, torch::kFloat);
-    const double dmax = std::max((dm - mean).abs().max().item<double>(), ((ds - stdv).abs() / stdv).max().item<double>());
+    const double dmax =
+        std::max((dm - mean).abs().max().item<double>(), ((ds - stdv).abs() / stdv).max().item<double>());
     if (dmax > 1e-3) {
       log->warn("the dataset's feature statistics differ from the VQ-VAE's (max {:.3g}); using the VQ-VAE's", dmax);
     }
@@ -501,7 +508,8 @@ CaptureTrainResult train_encoder(const EncoderConfig& cfg, const model::LoadedVq
   auto encode_all = [&](const at::Tensor& feats) {
     torch::NoGradGuard ng;
     std::vector<at::Tensor> out;
-    for (int64_t s = 0; s < feats.size(0); s += 64) out.push_back(vqvae.encode(feats.narrow(0, s, std::min<int64_t>(64, feats.size(0) - s))));
+    for (int64_t s = 0; s < feats.size(0); s += 64)
+      out.push_back(vqvae.encode(feats.narrow(0, s, std::min<int64_t>(64, feats.size(0) - s))));
     return torch::cat(out).contiguous();
   };
   const auto t_codes = Clock::now();
@@ -517,11 +525,12 @@ CaptureTrainResult train_encoder(const EncoderConfig& cfg, const model::LoadedVq
 
   auto enc = MultiModalEncoder(cfg, k);
   const bool paper_loss = cfg.loss == EncoderLoss::kPaper;
-  log->info("encoder '{}': {} parameters (d {} x {} layers, width2 {} x {} layers, K {}, slot embedding {}); loss {} "
-            "lambda {} through {} latents, joint loss weight {}; VQ-VAE {} ({}); inputs {}",
-            cfg.name, enc->parameter_count(), cfg.d_model, cfg.layers1, cfg.width2, cfg.layers2, k,
-            cfg.slot_embedding ? "on" : "off", to_string(cfg.loss), cfg.lambda, cfg.recon_latents,
-            cfg.joint_loss_weight, vq.dir, vqvae.kind(), noisy ? "imu_noisy" : "imu");
+  log->info(
+      "encoder '{}': {} parameters (d {} x {} layers, width2 {} x {} layers, K {}, slot embedding {}); loss {} "
+      "lambda {} through {} latents, joint loss weight {}; VQ-VAE {} ({}); inputs {}",
+      cfg.name, enc->parameter_count(), cfg.d_model, cfg.layers1, cfg.width2, cfg.layers2, k,
+      cfg.slot_embedding ? "on" : "off", to_string(cfg.loss), cfg.lambda, cfg.recon_latents, cfg.joint_loss_weight,
+      vq.dir, vqvae.kind(), noisy ? "imu_noisy" : "imu");
 
   TrainHooks hooks;
   hooks.kind = "encoder";
@@ -540,8 +549,8 @@ CaptureTrainResult train_encoder(const EncoderConfig& cfg, const model::LoadedVq
     r.loss = ce;
     r.terms.emplace_back("ce", ce.item<double>());
     if (cfg.lambda > 0 || cfg.joint_loss_weight > 0) {
-      const auto weights = cfg.recon_latents == "expected" ? torch::softmax(logits, -1)
-                                                           : gumbel_softmax_hard(logits, cfg.gumbel_tau);
+      const auto weights =
+          cfg.recon_latents == "expected" ? torch::softmax(logits, -1) : gumbel_softmax_hard(logits, cfg.gumbel_tau);
       const auto latents = codes_to_latents(weights, vqvae);
       const auto decoded = vqvae.decode_latents(latents);  // [B, T, 263] normalised
       // The decoded joints once, for whichever terms use them.
@@ -621,8 +630,8 @@ CaptureTrainResult train_encoder(const EncoderConfig& cfg, const model::LoadedVq
   training["joint_loss_weight"] = cfg.joint_loss_weight;
   save_encoder_model(opt.out_dir, *enc, vq, training);
   if (!opt.keep_checkpoint) fs::remove_all(ckpt.dir());
-  log->info("finished {} steps in {} ({:.2f} steps/s); model written to {}", res.step, model::format_duration(res.seconds),
-            res.steps_per_s, opt.out_dir);
+  log->info("finished {} steps in {} ({:.2f} steps/s); model written to {}", res.step,
+            model::format_duration(res.seconds), res.steps_per_s, opt.out_dir);
   res.model = load_capture_model(opt.out_dir);
   return res;
 }
@@ -666,8 +675,8 @@ CaptureTrainResult train_baseline(const BaselineConfig& cfg, const dataset::Data
     r.loss = mse;
     r.terms.emplace_back("mse", mse.item<double>());
     if (jw > 0) {
-      const auto joint = model::root_relative_joint_mse(model::features_to_joints(pred, mean, stdv),
-                                                        tr.joints.index_select(0, idx));
+      const auto joint =
+          model::root_relative_joint_mse(model::features_to_joints(pred, mean, stdv), tr.joints.index_select(0, idx));
       r.loss = mse + jw * joint;
       r.terms.emplace_back("joint", joint.item<double>());
     }
@@ -717,8 +726,8 @@ CaptureTrainResult train_baseline(const BaselineConfig& cfg, const dataset::Data
   training["final"] = val_json(res.val, false);
   save_baseline_model(opt.out_dir, *net, mean, stdv, training);
   if (!opt.keep_checkpoint) fs::remove_all(ckpt.dir());
-  log->info("finished {} steps in {} ({:.2f} steps/s); model written to {}", res.step, model::format_duration(res.seconds),
-            res.steps_per_s, opt.out_dir);
+  log->info("finished {} steps in {} ({:.2f} steps/s); model written to {}", res.step,
+            model::format_duration(res.seconds), res.steps_per_s, opt.out_dir);
   res.model = load_capture_model(opt.out_dir);
   return res;
 }

@@ -1,4 +1,5 @@
-// Training of the multi-modal encoder (against a frozen VQ-VAE) and of the IMUPoser baseline on a built dataset (libtorch).
+// Training of the multi-modal encoder (against a frozen VQ-VAE) and of the IMUPoser baseline on a built dataset
+// (libtorch).
 #pragma once
 
 #include <memory>
@@ -35,10 +36,10 @@ struct CaptureTrainOptions {
 // Validation on the val split, each window under one setup of a fixed schedule (window w gets setup
 // w mod n of the training setups), clean or noisy inputs as in training.
 struct CaptureValMetrics {
-  double ce = 0;             // encoder: cross-entropy of the logits vs the GT codes
-  double code_accuracy = 0;  // encoder: argmax == GT code, over parts x steps
-  double feature_mse = 0;    // normalised features of the prediction (argmax-decoded) vs GT
-  double mpjpe_mm = 0;       // root-relative, 22 joints, recover_from_ric(prediction) vs the dataset's GT joints
+  double ce = 0;                 // encoder: cross-entropy of the logits vs the GT codes
+  double code_accuracy = 0;      // encoder: argmax == GT code, over parts x steps
+  double feature_mse = 0;        // normalised features of the prediction (argmax-decoded) vs GT
+  double mpjpe_mm = 0;           // root-relative, 22 joints, recover_from_ric(prediction) vs the dataset's GT joints
   double mpjpe_expected_mm = 0;  // encoder: the same with the softmax-weighted codebook mean (the daemon's decoding)
   int64_t windows = 0;
 };
@@ -47,14 +48,14 @@ struct CaptureTrainResult {
   std::shared_ptr<CaptureModel> model;  // in eval mode
   int step = 0;                         // optimiser steps done
   int total_steps = 0;
-  bool finished = false;                // false when stopped at stop_at_step
-  double seconds = 0;                   // this call's wall time
-  double steps_per_s = 0;               // this call's steps / seconds (validation excluded)
-  std::vector<double> loss;             // total loss of every step of this call
-  std::vector<int64_t> pool_steps;      // steps of this call drawn from each training pool (main, then extra)
-  CaptureValMetrics val;                // the last validation (windows 0 without a val split); of the weight
-                                        // average when the run keeps one
-  int64_t ema_updates = 0;              // steps in the weight average the model holds (0: none)
+  bool finished = false;            // false when stopped at stop_at_step
+  double seconds = 0;               // this call's wall time
+  double steps_per_s = 0;           // this call's steps / seconds (validation excluded)
+  std::vector<double> loss;         // total loss of every step of this call
+  std::vector<int64_t> pool_steps;  // steps of this call drawn from each training pool (main, then extra)
+  CaptureValMetrics val;            // the last validation (windows 0 without a val split); of the weight
+                                    // average when the run keeps one
+  int64_t ema_updates = 0;          // steps in the weight average the model holds (0: none)
   nlohmann::json history = nlohmann::json::array();  // every validation of this call
 };
 
@@ -64,8 +65,8 @@ struct CaptureTrainResult {
 // normalised with the VQ-VAE's mean/std (those its decoder speaks). Deterministic for a seed and thread
 // count; a checkpoint holds weights, optimiser, step, samplers and the torch RNG, so a resumed run gives
 // the uninterrupted run's weights. Writes the model directory at the end (the VQ-VAE copied into it).
-CaptureTrainResult train_encoder(const EncoderConfig& cfg, const model::LoadedVqvae& vqvae, const dataset::Dataset& data,
-                                 const CaptureTrainOptions& options);
+CaptureTrainResult train_encoder(const EncoderConfig& cfg, const model::LoadedVqvae& vqvae,
+                                 const dataset::Dataset& data, const CaptureTrainOptions& options);
 
 // The peer: same windows, subsets and sampler; loss = MSE of normalised features + joint_loss_weight * MSE of
 // root-relative joints (m); normalised with the dataset's mean/std. Budget = cfg.train (steps x batch).

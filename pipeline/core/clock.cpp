@@ -7,8 +7,7 @@
 namespace ego4o::core {
 
 int64_t now_ns() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(
-             std::chrono::steady_clock::now().time_since_epoch())
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch())
       .count();
 }
 
@@ -21,8 +20,8 @@ TickUnwrapper::TickUnwrapper(int bits, double tick_hz) {
 }
 
 int64_t TickUnwrapper::to_ns(int64_t rollovers, uint64_t ticks) const {
-  const int64_t abs_ticks = rollovers * static_cast<int64_t>(range_) + static_cast<int64_t>(ticks) -
-                            static_cast<int64_t>(*first_);
+  const int64_t abs_ticks =
+      rollovers * static_cast<int64_t>(range_) + static_cast<int64_t>(ticks) - static_cast<int64_t>(*first_);
   return static_cast<int64_t>(static_cast<double>(abs_ticks) * ns_per_tick_);
 }
 

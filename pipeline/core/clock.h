@@ -23,7 +23,7 @@ class TickUnwrapper {
   TickUnwrapper(int bits, double tick_hz);  // bits in [2, 62]
 
   struct Result {
-    int64_t t_ns = 0;        // device time, ns since the first tick seen
+    int64_t t_ns = 0;  // device time, ns since the first tick seen
     bool out_of_order = false;
   };
   Result unwrap(uint64_t ticks);

@@ -5,7 +5,9 @@ namespace ego4o::core {
 
 ConfigError::ConfigError(const std::string& file, int line, const std::string& key, const std::string& what)
     : std::runtime_error(file + ":" + std::to_string(line) + ": key '" + key + "' " + what),
-      file_(file), line_(line), key_(key) {}
+      file_(file),
+      line_(line),
+      key_(key) {}
 
 ConfigReader::ConfigReader(YAML::Node node, std::string file, std::string path)
     : node_(std::move(node)), file_(std::move(file)), path_(std::move(path)) {

@@ -38,9 +38,9 @@ class ConfigReader {
   void get(const std::string& key, T& out);  // optional: keeps `out` (the default) when absent
   template <typename T>
   void require(const std::string& key, T& out);
-  ConfigReader child(const std::string& key);  // a nested mapping (empty when absent)
+  ConfigReader child(const std::string& key);                  // a nested mapping (empty when absent)
   std::vector<ConfigReader> sequence(const std::string& key);  // a list of mappings
-  YAML::Node raw(const std::string& key);  // for driver-specific blocks validated by the driver
+  YAML::Node raw(const std::string& key);                      // for driver-specific blocks validated by the driver
 
   // Throws on any key that was never read.
   void finish() const;

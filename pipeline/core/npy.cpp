@@ -67,8 +67,8 @@ NpyArray read_npy(const std::string& path) {
   const std::streamoff data_bytes = in.tellg() - data_start;
   in.seekg(data_start);
   if (data_bytes != n * itemsize) {
-    throw fail("shape (" + dims + ") of " + descr + " needs " + std::to_string(n * itemsize) + " data bytes, the file has " +
-               std::to_string(data_bytes));
+    throw fail("shape (" + dims + ") of " + descr + " needs " + std::to_string(n * itemsize) +
+               " data bytes, the file has " + std::to_string(data_bytes));
   }
   a.data.resize(static_cast<size_t>(n));
   if (descr == "<f4") {

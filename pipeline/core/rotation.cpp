@@ -11,10 +11,17 @@ namespace {
 
 int axis_index(char c) {
   switch (c) {
-    case 'X': case 'x': return 0;
-    case 'Y': case 'y': return 1;
-    case 'Z': case 'z': return 2;
-    default: return -1;
+    case 'X':
+    case 'x':
+      return 0;
+    case 'Y':
+    case 'y':
+      return 1;
+    case 'Z':
+    case 'z':
+      return 2;
+    default:
+      return -1;
   }
 }
 
@@ -51,13 +58,9 @@ Vec3 quat_to_axis_angle(const Quat& q_in) {
 
 Vec3 matrix_to_axis_angle(const Mat3& R) { return quat_to_axis_angle(matrix_to_quat(R)); }
 
-Sixd to_6d_columns(const Mat3& R) {
-  return {R(0, 0), R(1, 0), R(2, 0), R(0, 1), R(1, 1), R(2, 1)};
-}
+Sixd to_6d_columns(const Mat3& R) { return {R(0, 0), R(1, 0), R(2, 0), R(0, 1), R(1, 1), R(2, 1)}; }
 
-Sixd to_6d_rows(const Mat3& R) {
-  return {R(0, 0), R(0, 1), R(0, 2), R(1, 0), R(1, 1), R(1, 2)};
-}
+Sixd to_6d_rows(const Mat3& R) { return {R(0, 0), R(0, 1), R(0, 2), R(1, 0), R(1, 1), R(1, 2)}; }
 
 namespace {
 
@@ -103,10 +106,14 @@ Mat3 rot_z(double a) { return Eigen::AngleAxisd(a, Vec3::UnitZ()).toRotationMatr
 
 Mat3 axis_rotation(char axis, double a) {
   switch (axis_index(axis)) {
-    case 0: return rot_x(a);
-    case 1: return rot_y(a);
-    case 2: return rot_z(a);
-    default: throw std::invalid_argument(std::string("rotation axis must be X, Y or Z, got '") + axis + "'");
+    case 0:
+      return rot_x(a);
+    case 1:
+      return rot_y(a);
+    case 2:
+      return rot_z(a);
+    default:
+      throw std::invalid_argument(std::string("rotation axis must be X, Y or Z, got '") + axis + "'");
   }
 }
 
@@ -132,8 +139,7 @@ std::string acclaim_order_to_product_order(std::string_view acclaim_order) {
 
 Mat3 euler_to_matrix(std::string_view order, const Vec3& angles_rad) {
   const std::string o = normalize_euler_order(order);
-  return axis_rotation(o[0], angles_rad[0]) * axis_rotation(o[1], angles_rad[1]) *
-         axis_rotation(o[2], angles_rad[2]);
+  return axis_rotation(o[0], angles_rad[0]) * axis_rotation(o[1], angles_rad[1]) * axis_rotation(o[2], angles_rad[2]);
 }
 
 Vec3 matrix_to_euler(std::string_view order, const Mat3& R) {

@@ -7,16 +7,16 @@
 namespace ego4o::core {
 
 const std::array<std::string_view, kSmplJoints> kSmplJointNames = {
-    "pelvis",   "left_hip",       "right_hip",      "spine1",     "left_knee",   "right_knee",
-    "spine2",   "left_ankle",     "right_ankle",    "spine3",     "left_foot",   "right_foot",
-    "neck",     "left_collar",    "right_collar",   "head",       "left_shoulder", "right_shoulder",
-    "left_elbow", "right_elbow",  "left_wrist",     "right_wrist", "left_hand",  "right_hand"};
+    "pelvis",     "left_hip",    "right_hip",    "spine1",      "left_knee",     "right_knee",
+    "spine2",     "left_ankle",  "right_ankle",  "spine3",      "left_foot",     "right_foot",
+    "neck",       "left_collar", "right_collar", "head",        "left_shoulder", "right_shoulder",
+    "left_elbow", "right_elbow", "left_wrist",   "right_wrist", "left_hand",     "right_hand"};
 
 const std::array<int, kSmplJoints> kSmplMirror = {0,  2,  1,  3,  5,  4,  6,  8,  7,  9,  11, 10,
                                                   12, 14, 13, 15, 17, 16, 19, 18, 21, 20, 23, 22};
 
 const std::array<Vec3, kSmplJoints> kSmplRestOffsets = {
-    Vec3(-0.00179506, -0.22333345, 0.02821913), Vec3(0.06951974, -0.09140623, -0.00681534),
+    Vec3(-0.00179506, -0.22333345, 0.02821913),  Vec3(0.06951974, -0.09140623, -0.00681534),
     Vec3(-0.06767048, -0.09052168, -0.00431982), Vec3(-0.00253286, 0.10896323, -0.02669631),
     Vec3(0.03427655, -0.37519860, -0.00449580),  Vec3(-0.03829005, -0.38256901, -0.00885003),
     Vec3(0.00548703, 0.13518043, 0.00109247),    Vec3(-0.01359570, -0.39796036, -0.04369333),

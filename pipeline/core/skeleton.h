@@ -13,14 +13,35 @@ constexpr int kSmplJoints = 24;
 constexpr int kBodyJoints = 22;  // HumanML3D subset: SMPL joints 0..21 (no hands)
 
 enum Joint : int {
-  kPelvis = 0, kLHip, kRHip, kSpine1, kLKnee, kRKnee, kSpine2, kLAnkle, kRAnkle, kSpine3,
-  kLFoot, kRFoot, kNeck, kLCollar, kRCollar, kHead, kLShoulder, kRShoulder, kLElbow, kRElbow,
-  kLWrist, kRWrist, kLHand, kRHand
+  kPelvis = 0,
+  kLHip,
+  kRHip,
+  kSpine1,
+  kLKnee,
+  kRKnee,
+  kSpine2,
+  kLAnkle,
+  kRAnkle,
+  kSpine3,
+  kLFoot,
+  kRFoot,
+  kNeck,
+  kLCollar,
+  kRCollar,
+  kHead,
+  kLShoulder,
+  kRShoulder,
+  kLElbow,
+  kRElbow,
+  kLWrist,
+  kRWrist,
+  kLHand,
+  kRHand
 };
 
 // smpl-skeleton.md §1.
-constexpr std::array<int, kSmplJoints> kSmplParents = {-1, 0, 0, 0, 1, 2, 3, 4, 5, 6, 7, 8,
-                                                       9, 9, 9, 12, 13, 14, 16, 17, 18, 19, 20, 21};
+constexpr std::array<int, kSmplJoints> kSmplParents = {-1, 0, 0, 0,  1,  2,  3,  4,  5,  6,  7,  8,
+                                                       9,  9, 9, 12, 13, 14, 16, 17, 18, 19, 20, 21};
 extern const std::array<std::string_view, kSmplJoints> kSmplJointNames;
 
 // Left/right mirror partner of each joint (itself for the spine).

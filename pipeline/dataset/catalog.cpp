@@ -2,13 +2,13 @@
 #include "pipeline/dataset/catalog.h"
 
 #include <algorithm>
+#include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <map>
 #include <random>
 #include <regex>
 #include <set>
-#include <cstdio>
-#include <fstream>
 #include <stdexcept>
 
 namespace ego4o::dataset {
@@ -17,9 +17,12 @@ namespace fs = std::filesystem;
 
 std::string format_name(SourceFormat f) {
   switch (f) {
-    case SourceFormat::kAmc: return "amc";
-    case SourceFormat::kBvh: return "bvh";
-    case SourceFormat::kExpmapCsv: return "expmap-csv";
+    case SourceFormat::kAmc:
+      return "amc";
+    case SourceFormat::kBvh:
+      return "bvh";
+    case SourceFormat::kExpmapCsv:
+      return "expmap-csv";
   }
   return "?";
 }

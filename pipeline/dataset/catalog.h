@@ -26,8 +26,8 @@ std::vector<SourceFile> discover_sources(const std::vector<std::string>& inputs,
 struct SplitOptions {
   std::string by = "subject";  // subject | file
   // Held-out subjects for split-by subject (data README's default evaluation set).
-  std::vector<std::string> val_subjects = {"hdm05-mm", "hdm05-tr", "cmu-07", "cmu-55", "cmu-131", "expmap-test",
-                                           "bandai"};
+  std::vector<std::string> val_subjects = {"hdm05-mm", "hdm05-tr",    "cmu-07", "cmu-55",
+                                           "cmu-131",  "expmap-test", "bandai"};
   double val_fraction = 0.2;  // split-by file: the share of files held out (seeded)
   uint64_t seed = 0;
   // Corpora never used for training (licence: Bandai Namco is CC BY-NC; evaluation only).

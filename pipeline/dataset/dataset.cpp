@@ -74,8 +74,8 @@ void load_split(const fs::path& dir, const std::string& name, const json& m, Spl
   } catch (const json::exception& e) {
     throw std::runtime_error(windows_file.string() + ": " + e.what());
   }
-  for (const size_t n : {s.clip_id.size(), s.description_id.size(), s.subject.size(), s.start.size(),
-                         s.mirrored.size(), s.speed.size()}) {
+  for (const size_t n : {s.clip_id.size(), s.description_id.size(), s.subject.size(), s.start.size(), s.mirrored.size(),
+                         s.speed.size()}) {
     if (static_cast<int64_t>(n) != s.windows) {
       throw std::runtime_error(windows_file.string() + ": an array holds " + std::to_string(n) +
                                " entries, the manifest says " + std::to_string(s.windows) + " windows");

@@ -26,8 +26,8 @@ struct Split {
   int frames = 0;
   std::vector<float> features;
   std::vector<float> joints;
-  std::vector<float> imu;        // clean synthetic IMUs
-  std::vector<float> imu_noisy;  // the noise-augmented copy (<split>/imu_noisy.f32); empty if built with --noise off
+  std::vector<float> imu;           // clean synthetic IMUs
+  std::vector<float> imu_noisy;     // the noise-augmented copy (<split>/imu_noisy.f32); empty if built with --noise off
   std::vector<int> description_id;  // per window, index into Dataset::descriptions
   std::vector<int> clip_id;         // per window, index into Dataset::clips
   std::vector<std::string> subject;  // per window
@@ -43,11 +43,11 @@ struct Split {
 };
 
 struct ClipInfo {
-  std::string source;       // path of the source file
-  std::string subject;      // e.g. "cmu-07", "hdm05-mm"
-  std::string split;        // "train" or "val"
+  std::string source;   // path of the source file
+  std::string subject;  // e.g. "cmu-07", "hdm05-mm"
+  std::string split;    // "train" or "val"
   double source_fps = 0;
-  int frames = 0;           // at the dataset fps
+  int frames = 0;  // at the dataset fps
   int description_id = -1;
 };
 

@@ -16,9 +16,9 @@ using nlohmann::json;
 namespace {
 
 // Bounds a real human motion stays within; a window outside them points at an import or retarget bug.
-constexpr double kMaxJointSpeed_mps = 25.0;     // fast kicks and throws peak around 15-20 m/s
+constexpr double kMaxJointSpeed_mps = 25.0;  // fast kicks and throws peak around 15-20 m/s
 constexpr double kMaxFloorPenetration_m = 0.05;
-constexpr double kMaxBoneLengthStd_m = 0.001;   // bones are rigid (the features use one skeleton)
+constexpr double kMaxBoneLengthStd_m = 0.001;  // bones are rigid (the features use one skeleton)
 
 struct SplitSanity {
   long nan_values = 0;
@@ -96,9 +96,11 @@ json inspect_dataset(const Dataset& d) {
     j["subjects"] = std::string(name) == "train" ? subj_train : subj_val;
     j["seconds_per_description"] = std::string(name) == "train" ? dur_train : dur_val;
     rep["splits"][name] = j;
-    if (s.nan_values) problems.push_back(std::string(name) + ": " + std::to_string(s.nan_values) + " non-finite values");
+    if (s.nan_values)
+      problems.push_back(std::string(name) + ": " + std::to_string(s.nan_values) + " non-finite values");
     if (split->windows && s.min_height_m < -kMaxFloorPenetration_m) {
-      problems.push_back(std::string(name) + ": a joint goes " + std::to_string(-s.min_height_m) + " m below the floor");
+      problems.push_back(std::string(name) + ": a joint goes " + std::to_string(-s.min_height_m) +
+                         " m below the floor");
     }
     for (const auto& [clip, v] : s.clip_max_speed_mps) {
       if (v > kMaxJointSpeed_mps) {
@@ -113,8 +115,8 @@ json inspect_dataset(const Dataset& d) {
   }
   // Feature statistics per HumanML3D group.
   const std::vector<std::pair<std::string, std::pair<int, int>>> groups = {
-      {"root_yaw_vel", {0, 1}}, {"root_vel_xz", {1, 3}}, {"root_height", {3, 4}}, {"ric", {4, 67}},
-      {"rot6d", {67, 193}},    {"local_vel", {193, 259}}, {"contacts", {259, 263}}};
+      {"root_yaw_vel", {0, 1}}, {"root_vel_xz", {1, 3}},   {"root_height", {3, 4}}, {"ric", {4, 67}},
+      {"rot6d", {67, 193}},     {"local_vel", {193, 259}}, {"contacts", {259, 263}}};
   for (const auto& [g, r] : groups) {
     double m = 0, s = 0;
     for (int i = r.first; i < r.second; ++i) {
@@ -130,8 +132,8 @@ json inspect_dataset(const Dataset& d) {
 
 std::string format_inspection(const json& r) {
   std::ostringstream o;
-  o << "dataset " << r["dir"].get<std::string>() << ": " << r["clips"] << " clips at " << r["fps"] << " fps, windows of "
-    << r["window"] << " frames\n";
+  o << "dataset " << r["dir"].get<std::string>() << ": " << r["clips"] << " clips at " << r["fps"]
+    << " fps, windows of " << r["window"] << " frames\n";
   for (const auto& name : {"train", "val"}) {
     const auto& s = r["splits"][name];
     char line[256];
@@ -156,7 +158,8 @@ std::string format_inspection(const json& r) {
   o << "  feature statistics (mean / pooled std per group):\n";
   for (const auto& [g, v] : r["feature_stats"].items()) {
     char line[160];
-    std::snprintf(line, sizeof line, "    %-13s %10.5f %10.5f\n", g.c_str(), v["mean"].get<double>(), v["std"].get<double>());
+    std::snprintf(line, sizeof line, "    %-13s %10.5f %10.5f\n", g.c_str(), v["mean"].get<double>(),
+                  v["std"].get<double>());
     o << line;
   }
   if (r["problems"].empty()) {

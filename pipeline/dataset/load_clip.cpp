@@ -11,8 +11,8 @@ namespace fs = std::filesystem;
 
 LoadedClip load_clip(const SourceFile& file) {
   LoadedClip c;
-  const mocap::SourceMotion src = file.format == SourceFormat::kAmc ? mocap::load_amc(file.asf_path, file.path)
-                                                                   : mocap::load_motion(file.path);
+  const mocap::SourceMotion src =
+      file.format == SourceFormat::kAmc ? mocap::load_amc(file.asf_path, file.path) : mocap::load_motion(file.path);
   c.motion = mocap::retarget(src);
   const auto desc = mocap::Descriptions::for_file(file.path);
   if (desc) {

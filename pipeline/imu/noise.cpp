@@ -29,7 +29,9 @@ void require(bool ok, const char* field, const std::string& what) {
 }  // namespace
 
 void NoiseConfig::validate() const {
-  auto nonneg = [](double v, const char* f) { require(v >= 0.0 && std::isfinite(v), f, "must be a finite number >= 0"); };
+  auto nonneg = [](double v, const char* f) {
+    require(v >= 0.0 && std::isfinite(v), f, "must be a finite number >= 0");
+  };
   nonneg(acc_noise_density_ug_rthz, "acc_noise_density_ug_rthz");
   nonneg(acc_bias_min_mps2, "acc_bias_min_mps2");
   nonneg(acc_bias_max_mps2, "acc_bias_max_mps2");
@@ -138,14 +140,16 @@ NoisySample SensorNoise::step(const core::Vec3& acc_world_mps2, const core::Mat3
   }
   if (cfg_.ori_error_deg > 0.0 && dt_s > 0.0) {
     const double phi = std::exp(-dt_s / cfg_.ori_error_tau_s);
-    slow_err_rad_ = phi * slow_err_rad_ + rng_ori_slow_.normal3() * (std::sqrt(1.0 - phi * phi) * cfg_.ori_error_deg * kDeg);
+    slow_err_rad_ =
+        phi * slow_err_rad_ + rng_ori_slow_.normal3() * (std::sqrt(1.0 - phi * phi) * cfg_.ori_error_deg * kDeg);
   }
   yaw_rad_ += draw_.yaw_drift_radps * dt_s;
 
   // Orientation: the physical sensor frame, then the filter's error in the world frame.
   const core::Mat3 R_world_sensor_true = R_world_bone * draw_.R_bone_sensor;
   core::Mat3 R_err = core::rot_y(draw_.heading_rad + yaw_rad_) * core::axis_angle_to_matrix(slow_err_rad_);
-  if (cfg_.ori_white_deg > 0.0) R_err = R_err * core::axis_angle_to_matrix(rng_ori_white_.normal3() * (cfg_.ori_white_deg * kDeg));
+  if (cfg_.ori_white_deg > 0.0)
+    R_err = R_err * core::axis_angle_to_matrix(rng_ori_white_.normal3() * (cfg_.ori_white_deg * kDeg));
   out.R_world_sensor = R_err * R_world_sensor_true;
 
   // Accelerometer: measured in the physical frame, turned back to the world with the reported

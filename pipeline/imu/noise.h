@@ -21,26 +21,26 @@ struct NoiseConfig {
   double acc_noise_density_ug_rthz = 150.0;  // white noise, ug/sqrt(Hz); per-sample std = density * sqrt(rate / 2)
   double acc_bias_min_mps2 = 0.05;           // per-clip bias: |b| uniform in [min, max], direction uniform
   double acc_bias_max_mps2 = 0.20;
-  double acc_bias_walk_mps2_rts = 0.002;     // bias random walk, m/s^2 per sqrt(s), per axis
+  double acc_bias_walk_mps2_rts = 0.002;  // bias random walk, m/s^2 per sqrt(s), per axis
 
   // Orientation error of the fused estimate, R_reported = R_err * R_world_bone * R_bone_sensor with
   // R_err = Ry(heading + yaw drift) * Exp(slow error) * Exp(white jitter), all in the world frame.
-  double ori_white_deg = 0.2;         // per-sample jitter, std per axis
-  double ori_error_deg = 1.0;         // slow error (gyro bias left over by the filter), stationary std per axis
-  double ori_error_tau_s = 30.0;      // its correlation time (first-order Gauss-Markov)
+  double ori_white_deg = 0.2;          // per-sample jitter, std per axis
+  double ori_error_deg = 1.0;          // slow error (gyro bias left over by the filter), stationary std per axis
+  double ori_error_tau_s = 30.0;       // its correlation time (first-order Gauss-Markov)
   double yaw_drift_min_deg_min = 1.0;  // per-sensor constant yaw drift rate, |rate| uniform in [min, max], random sign
   double yaw_drift_max_deg_min = 6.0;
-  double mount_max_deg = 5.0;          // per-sensor mounting rotation: uniform axis, angle uniform in [0, max]
+  double mount_max_deg = 5.0;  // per-sensor mounting rotation: uniform axis, angle uniform in [0, max]
   // A yaw of all sensors' world frame, uniform in [-max, max], one per clip. Off by default: a live
   // system fixes the heading at calibration (conventions.md), and a heading of the whole scene (joints
   // too) is the dataset's augmentation (rotate_world_yaw), not sensor noise.
   double heading_max_deg = 0.0;
 
   // Timing.
-  double timestamp_jitter_ms = 1.0;   // std of the stamp error, clamped to +-0.45 sample periods
-  double drop_prob = 0.005;           // isolated dropped samples, probability per sample
-  double drop_burst_rate_hz = 0.05;   // bursts of dropped samples: starts per second
-  double drop_burst_min_s = 0.05;     // burst length uniform in [min, max]
+  double timestamp_jitter_ms = 1.0;  // std of the stamp error, clamped to +-0.45 sample periods
+  double drop_prob = 0.005;          // isolated dropped samples, probability per sample
+  double drop_burst_rate_hz = 0.05;  // bursts of dropped samples: starts per second
+  double drop_burst_min_s = 0.05;    // burst length uniform in [min, max]
   double drop_burst_max_s = 0.30;
 
   static NoiseConfig off() {
@@ -59,18 +59,18 @@ NoiseConfig load_noise_config(core::ConfigReader& reader);
 // The per-clip constants of one sensor.
 struct SensorNoiseDraw {
   core::Mat3 R_bone_sensor = core::Mat3::Identity();  // mounting rotation
-  core::Vec3 acc_bias_mps2 = core::Vec3::Zero();       // initial accelerometer bias, sensor frame
+  core::Vec3 acc_bias_mps2 = core::Vec3::Zero();      // initial accelerometer bias, sensor frame
   double yaw_drift_radps = 0.0;
   double heading_rad = 0.0;  // the same for every sensor of a clip
 };
 
 // One sample as the device would report it.
 struct NoisySample {
-  core::Vec3 f_sensor_mps2 = core::Vec3::Zero();         // raw specific force, sensor frame
-  core::Mat3 R_world_sensor = core::Mat3::Identity();    // reported orientation
-  core::Vec3 acc_world_mps2 = core::Vec3::Zero();        // specific_force_to_free(f, R), as a driver computes it
-  int64_t t_offset_ns = 0;                               // stamp error to add to the sample's true time
-  bool valid = true;                                     // false: the sample is lost
+  core::Vec3 f_sensor_mps2 = core::Vec3::Zero();       // raw specific force, sensor frame
+  core::Mat3 R_world_sensor = core::Mat3::Identity();  // reported orientation
+  core::Vec3 acc_world_mps2 = core::Vec3::Zero();      // specific_force_to_free(f, R), as a driver computes it
+  int64_t t_offset_ns = 0;                             // stamp error to add to the sample's true time
+  bool valid = true;                                   // false: the sample is lost
 };
 
 // Noise state of one sensor of one clip. Streaming use (the simulated wearer): construct one per

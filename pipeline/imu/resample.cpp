@@ -53,8 +53,8 @@ ImuTracks resample(const ImuTracks& in, double fps, const ResampleOptions& optio
       }
       const double u = static_cast<double>(t - t0) / static_cast<double>(t1 - t0);
       dst.acc_world_mps2[k] = (1.0 - u) * src.acc_world_mps2[i0] + u * src.acc_world_mps2[i1];
-      const core::Quat q = core::slerp(core::matrix_to_quat(src.R_world_sensor[i0]),
-                                       core::matrix_to_quat(src.R_world_sensor[i1]), u);
+      const core::Quat q =
+          core::slerp(core::matrix_to_quat(src.R_world_sensor[i0]), core::matrix_to_quat(src.R_world_sensor[i1]), u);
       dst.R_world_sensor[k] = core::quat_to_matrix(q);
     }
   }

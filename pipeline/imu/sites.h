@@ -20,8 +20,8 @@ namespace ego4o::imu {
 // ego4o has no mesh (docs/DATA.md, "Sensor sites").
 struct SensorSite {
   int bone_joint = 0;
-  int child_joint = -1;      // -1: no along-bone part (the head is a leaf of SMPL-22)
-  double along_bone = 0.0;   // fraction of the bone_joint -> child_joint vector
+  int child_joint = -1;     // -1: no along-bone part (the head is a leaf of SMPL-22)
+  double along_bone = 0.0;  // fraction of the bone_joint -> child_joint vector
   core::Vec3 offset_bone_m = core::Vec3::Zero();
 };
 

@@ -27,10 +27,17 @@ Mat3 apply_in_order(const int* axes, const double* angles_rad, int n) {
 
 int axis_of(char c) {
   switch (c) {
-    case 'x': case 'X': return 0;
-    case 'y': case 'Y': return 1;
-    case 'z': case 'Z': return 2;
-    default: return -1;
+    case 'x':
+    case 'X':
+      return 0;
+    case 'y':
+    case 'Y':
+      return 1;
+    case 'z':
+    case 'Z':
+      return 2;
+    default:
+      return -1;
   }
 }
 
@@ -101,7 +108,8 @@ AsfSkeleton parse_asf(const std::string& path) {
       } else if (key == "angle") {
         if (text::iequals(tok[1], "deg") || text::iequals(tok[1], "degree") || text::iequals(tok[1], "degrees")) {
           s.angle_deg = true;
-        } else if (text::iequals(tok[1], "rad") || text::iequals(tok[1], "radian") || text::iequals(tok[1], "radians")) {
+        } else if (text::iequals(tok[1], "rad") || text::iequals(tok[1], "radian") ||
+                   text::iequals(tok[1], "radians")) {
           s.angle_deg = false;
         } else {
           r.fail("units angle must be deg or rad, got " + text::quoted(tok[1]));
@@ -315,8 +323,10 @@ SourceMotion load_amc(const std::string& asf_path, const std::string& amc_path, 
     line = text::trim(line);
     if (line.empty() || line.front() == '#') continue;
     if (line.front() == ':') {
-      if (text::iequals(line, ":DEGREES")) angle_deg = true;
-      else if (text::iequals(line, ":RADIANS")) angle_deg = false;
+      if (text::iequals(line, ":DEGREES"))
+        angle_deg = true;
+      else if (text::iequals(line, ":RADIANS"))
+        angle_deg = false;
       continue;  // :FULLY-SPECIFIED and others
     }
     text::split_ws(line, tok);
@@ -362,7 +372,8 @@ SourceMotion load_amc(const std::string& asf_path, const std::string& amc_path, 
   // AMC files state no frame count, so a file that stops inside its last frame (CMU 64_03 as staged) loses
   // only that frame; an incomplete frame followed by another stays an error (close_frame above).
   bool last_complete = !truncated_tail;
-  for (int slot = 0; slot <= nb && last_complete; ++slot) last_complete = dofs_of(slot) == 0 || seen[slot] == frames - 1;
+  for (int slot = 0; slot <= nb && last_complete; ++slot)
+    last_complete = dofs_of(slot) == 0 || seen[slot] == frames - 1;
   if (!last_complete) {
     if (frames == 1) r.fail("the only frame is incomplete (truncated file)");
     spdlog::warn("{}:{}: the file ends inside frame {}; that frame is dropped", amc_path, r.line_no(), frame_number);
@@ -380,7 +391,8 @@ SourceMotion load_amc(const std::string& asf_path, const std::string& amc_path, 
   } else {
     const auto d = Descriptions::for_file(amc_path);
     if (!d || !(d->fps > 0)) {
-      throw std::runtime_error(amc_path + ": AMC files carry no frame rate and no descriptions.tsv entry gives one; "
+      throw std::runtime_error(amc_path +
+                               ": AMC files carry no frame rate and no descriptions.tsv entry gives one; "
                                "pass the rate");
     }
     m.fps = d->fps;
@@ -432,8 +444,10 @@ SourceMotion load_amc(const std::string& asf_path, const std::string& amc_path, 
     Vec3 root_t = s.root_position;
     int nr = 0;
     for (size_t c = 0; c < s.root_channels.size(); ++c) {
-      if (s.root_channels[c].rotation) ang[nr++] = v[c] * to_rad;
-      else root_t[s.root_channels[c].axis] = s.root_position[s.root_channels[c].axis] + v[c];
+      if (s.root_channels[c].rotation)
+        ang[nr++] = v[c] * to_rad;
+      else
+        root_t[s.root_channels[c].axis] = s.root_position[s.root_channels[c].axis] + v[c];
     }
     const Mat3 L_root = s.C_root * apply_in_order(s.root_rot_axes.data(), ang, nr) * s.C_root.transpose();
     const Vec3 p_root = root_t * m.metres_per_unit;
@@ -467,7 +481,8 @@ std::optional<std::string> find_asf_for(const std::string& amc_path) {
   }
   prefixes.push_back(stem);
   std::vector<fs::path> dirs = {p.parent_path(), p.parent_path() / "asf", p.parent_path().parent_path(),
-                                p.parent_path().parent_path() / "asf", p.parent_path().parent_path().parent_path() / "asf"};
+                                p.parent_path().parent_path() / "asf",
+                                p.parent_path().parent_path().parent_path() / "asf"};
   std::error_code ec;
   for (const auto& pre : prefixes) {
     for (const auto& d : dirs) {

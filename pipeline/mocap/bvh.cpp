@@ -66,8 +66,8 @@ SourceMotion load_bvh(const std::string& path, double fps, double metres_per_uni
   const std::string buf = text::read_file(path);
   text::LineReader r(buf, path);
   std::vector<BvhJoint> joints;
-  std::vector<int> stack;   // open joints
-  int pending = -1;         // declared joint whose '{' has not been seen
+  std::vector<int> stack;  // open joints
+  int pending = -1;        // declared joint whose '{' has not been seen
   int total_channels = 0;
   bool seen_hierarchy = false, seen_motion = false;
   std::vector<std::string_view> tok;

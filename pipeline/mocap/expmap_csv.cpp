@@ -103,7 +103,8 @@ SourceMotion load_expmap_csv(const std::string& path, const std::string& skeleto
     }
     for (size_t i = 0; i < tok.size(); ++i) {
       double v;
-      if (!text::parse_double(tok[i], v)) r.fail("bad number " + text::quoted(tok[i]) + " in column " + std::to_string(i + 1));
+      if (!text::parse_double(tok[i], v))
+        r.fail("bad number " + text::quoted(tok[i]) + " in column " + std::to_string(i + 1));
       values.push_back(v);
     }
     ++frames;

@@ -31,7 +31,7 @@ struct SmplJointSpec {
 };
 
 enum class Reference {
-  kRest,    // the zero-motion pose is a standing pose (T-pose or close): Q from the rest offsets
+  kRest,  // the zero-motion pose is a standing pose (T-pose or close): Q from the rest offsets
   // The zero-motion pose is not a body pose (joint orients baked into the channels): Q from the clip's most
   // neutral standing frame (legs and arms straight down, spine and neck straight up).
   kNeutralFrame,

@@ -77,7 +77,8 @@ Descriptions Descriptions::load(const std::string& tsv_path) {
   }
   std::sort(d.rows_.begin(), d.rows_.end(), [](const Description& a, const Description& b) { return a.stem < b.stem; });
   for (size_t i = 1; i < d.rows_.size(); ++i) {
-    if (d.rows_[i].stem == d.rows_[i - 1].stem) throw ParseError(tsv_path, 0, "stem '" + d.rows_[i].stem + "' listed twice");
+    if (d.rows_[i].stem == d.rows_[i - 1].stem)
+      throw ParseError(tsv_path, 0, "stem '" + d.rows_[i].stem + "' listed twice");
   }
   return d;
 }

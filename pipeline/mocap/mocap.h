@@ -25,12 +25,12 @@ struct SourceMotion {
   std::string file;
   Format format = Format::kBvh;
   double fps = 0.0;
-  double metres_per_unit = 1.0;    // the length unit found (or stated) for the file
-  std::string unit_rule;           // how it was found, for logs and the manifest
+  double metres_per_unit = 1.0;  // the length unit found (or stated) for the file
+  std::string unit_rule;         // how it was found, for logs and the manifest
   std::vector<std::string> joint_names;
-  std::vector<int> parents;        // parents[j] < j; -1 for the root
+  std::vector<int> parents;               // parents[j] < j; -1 for the root
   std::vector<core::Vec3> rest_offset_m;  // offset from the parent at rest, in the parent's frame
-  core::JointSeq p_world_m;        // frames x joints
+  core::JointSeq p_world_m;               // frames x joints
   std::vector<core::Mat3> R_world_joint;  // frames * joints, row-major like p_world_m
 
   int frames() const { return p_world_m.frames; }

@@ -1,7 +1,6 @@
 // Retargeting to SMPL-22: joint maps applied, rotations corrected to the SMPL T-pose convention, floor, resampling.
 #include "pipeline/mocap/retarget.h"
 
-
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
@@ -126,7 +125,8 @@ core::SmplMotion retarget(const SourceMotion& src, RetargetInfo* info) {
   std::vector<Mat3> ref_R(J, Mat3::Identity());
   int ref_frame = -1;
   if (map->reference == maps::Reference::kRest) {
-    for (int j = 0; j < J; ++j) ref_src[j] = (src.parents[j] < 0 ? Vec3::Zero() : ref_src[src.parents[j]]) + src.rest_offset_m[j];
+    for (int j = 0; j < J; ++j)
+      ref_src[j] = (src.parents[j] < 0 ? Vec3::Zero() : ref_src[src.parents[j]]) + src.rest_offset_m[j];
   } else {
     const int t_ref = neutral_frame(src, A, first, [&](const Vec3* p, int k) { return point(p, k); });
     for (int j = 0; j < J; ++j) {
@@ -140,7 +140,8 @@ core::SmplMotion retarget(const SourceMotion& src, RetargetInfo* info) {
   for (int k = 0; k < kBodyJoints; ++k) {
     if (itw[k] < 0) continue;
     if (child[k] < 0) throw std::logic_error("joint map " + std::string(map->name) + ": twist on a leaf");
-    twist_axis[k] = (ref_R[id[k]].transpose() * (point(ref_src.data(), child[k]) - point(ref_src.data(), k))).normalized();
+    twist_axis[k] =
+        (ref_R[id[k]].transpose() * (point(ref_src.data(), child[k]) - point(ref_src.data(), k))).normalized();
   }
   // The source rotation an SMPL joint follows (source axes): its driver's, with twist_from's twist about the bone.
   auto driver_rot = [&](const Mat3* R, int k) -> Mat3 {
@@ -173,7 +174,8 @@ core::SmplMotion retarget(const SourceMotion& src, RetargetInfo* info) {
   // Yaw about +Y taking the SMPL hip axis onto the reference one (angle of a horizontal vector: atan2(-z, x)).
   const Mat3 H = core::rot_y(std::atan2(-lat_ref.z(), lat_ref.x()) - std::atan2(-lat_smpl.z(), lat_smpl.x()));
   auto swing = [&](const Vec3& smpl_dir, const Vec3& ref_dir) {
-    return Mat3(H * core::quat_to_matrix(core::quat_between(smpl_dir.normalized(), (H.transpose() * ref_dir).normalized())));
+    return Mat3(
+        H * core::quat_to_matrix(core::quat_between(smpl_dir.normalized(), (H.transpose() * ref_dir).normalized())));
   };
   std::array<Mat3, kBodyJoints> B;
   for (int k = 0; k < kBodyJoints; ++k) {
@@ -218,7 +220,8 @@ core::SmplMotion retarget(const SourceMotion& src, RetargetInfo* info) {
       if (up_ref.dot(B[k] * Vec3::UnitY()) < 0) up_ref = -up_ref;
       B[k] = frame_of(up_ref, h_ref) * frame_of(Vec3::UnitY(), h_smpl).transpose();
     } else {
-      B[k] = frame_of(P_ref[child[k]] - P_ref[k], h_ref) * frame_of(core::kSmplRestOffsets[child[k]], h_smpl).transpose();
+      B[k] =
+          frame_of(P_ref[child[k]] - P_ref[k], h_ref) * frame_of(core::kSmplRestOffsets[child[k]], h_smpl).transpose();
     }
   }
   std::array<Mat3, kBodyJoints> Q;
@@ -240,7 +243,8 @@ core::SmplMotion retarget(const SourceMotion& src, RetargetInfo* info) {
   // Floor: the lowest ankle or foot joint over the clip goes to y = 0.
   double floor_y = 1e300;
   for (int t = 0; t < T; ++t) {
-    for (int k : {core::kLAnkle, core::kRAnkle, core::kLFoot, core::kRFoot}) floor_y = std::min(floor_y, out.joints.at(t, k).y());
+    for (int k : {core::kLAnkle, core::kRAnkle, core::kLFoot, core::kRFoot})
+      floor_y = std::min(floor_y, out.joints.at(t, k).y());
   }
   for (auto& p : out.joints.p_m) p.y() -= floor_y;
 

@@ -10,10 +10,10 @@ namespace ego4o::mocap {
 
 // What retarget() decided, for logs and the dataset manifest.
 struct RetargetInfo {
-  std::string joint_map;      // e.g. "cmu-asf", "cmu-bvh-daz" (docs/DATA-importers.md lists them)
-  std::string reference;      // "rest" (the zero-motion pose stands) or "frame N" (the most neutral frame; output index)
-  int dropped_frames = 0;     // leading frames left out (the T-pose frame 0 the Daz conversion adds)
-  double floor_y_m = 0.0;     // subtracted from every y: the lowest ankle/foot joint over the clip
+  std::string joint_map;   // e.g. "cmu-asf", "cmu-bvh-daz" (docs/DATA-importers.md lists them)
+  std::string reference;   // "rest" (the zero-motion pose stands) or "frame N" (the most neutral frame; output index)
+  int dropped_frames = 0;  // leading frames left out (the T-pose frame 0 the Daz conversion adds)
+  double floor_y_m = 0.0;  // subtracted from every y: the lowest ankle/foot joint over the clip
 };
 
 // Source rate in, source rate out (the IMU synthesis runs here, before resample()). Output: metres, Y up,

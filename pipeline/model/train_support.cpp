@@ -131,7 +131,8 @@ void WeightEma::load(const std::string& path) {
   at::Tensor decay, start;
   if (!a.try_read("decay", decay) || !a.try_read("start_step", start) || decay.item<double>() != decay_ ||
       start.item<int64_t>() != start_step_) {
-    throw std::runtime_error(path + ": the weight average was kept with another train.weight_ema or "
+    throw std::runtime_error(path +
+                             ": the weight average was kept with another train.weight_ema or "
                              "train.weight_ema_start; resume with the run's own settings or start a fresh run");
   }
   // Exactly one entry per parameter, of its shape and type (an entry past the last one means a larger model).
@@ -139,9 +140,9 @@ void WeightEma::load(const std::string& path) {
   for (size_t i = 0; updates > 0 && i <= params_.size(); ++i) {
     at::Tensor t;
     const bool found = a.try_read("p" + std::to_string(i), t);
-    const bool fits = i < params_.size() ? found && t.sizes().equals(params_[i].sizes()) &&
-                                               t.scalar_type() == params_[i].scalar_type()
-                                         : !found;
+    const bool fits = i < params_.size()
+                          ? found && t.sizes().equals(params_[i].sizes()) && t.scalar_type() == params_[i].scalar_type()
+                          : !found;
     if (!fits) throw std::runtime_error(path + ": the weight average does not match the model's parameters");
     if (found) avg.push_back(t);
   }

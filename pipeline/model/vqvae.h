@@ -58,7 +58,7 @@ class VqvaeImpl : public torch::nn::Module {
   QuantizerEMAResetImpl& quantizer(int p) const;
   EncoderImpl& encoder(int p) const;
   DecoderImpl& decoder() const;
-  at::Tensor codebook(int p) const;       // [K, d] (a view of the buffer)
+  at::Tensor codebook(int p) const;  // [K, d] (a view of the buffer)
   // Per part, the fraction of codes whose EMA count is >= 1: the ones the dead-code reset leaves alone.
   std::vector<double> codebook_alive() const;
 

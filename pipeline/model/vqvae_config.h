@@ -1,4 +1,5 @@
-// VQ-VAE sizes and training settings: a plain struct loaded from / saved to YAML, and JSON for model.json (no libtorch).
+// VQ-VAE sizes and training settings: a plain struct loaded from / saved to YAML, and JSON for model.json (no
+// libtorch).
 #pragma once
 
 #include <cstdint>
@@ -15,7 +16,7 @@ namespace ego4o::model {
 enum class VqvaeMode { kPart, kHolistic };
 
 struct VqvaeTrainSettings {
-  double lr = 1e-4;                // Adam (ego4o-code.md §1: constant, the StepLR never fires)
+  double lr = 1e-4;                      // Adam (ego4o-code.md §1: constant, the StepLR never fires)
   std::string lr_schedule = "constant";  // or "cosine": lr -> lr_min over `steps` (lr_schedule.h)
   double lr_min = 0.0;
   int batch = 128;
@@ -30,16 +31,16 @@ struct VqvaeTrainSettings {
 };
 
 struct VqvaeConfig {
-  std::string name;                // preset name, for logs and model.json
+  std::string name;  // preset name, for logs and model.json
   VqvaeMode mode = VqvaeMode::kPart;
   int feature_dim = 263;
   std::vector<int> part_dims = {7, 60, 48, 48, 50, 50};  // must equal the split (vqvae_parts.h)
-  int width = 512;                 // conv channels of encoders and decoder
-  int code_dim = 64;               // d per part (holistic: the one code's dim)
-  int codebook_size = 4096;        // codes per part codebook (holistic: the one codebook)
-  int down_t = 2;                  // T' = T / 2^down_t
-  int depth = 3;                   // residual blocks per Resnet1D
-  int dilation_growth = 3;         // dilations growth^(depth-1) .. 1 = 9, 3, 1
+  int width = 512;                                       // conv channels of encoders and decoder
+  int code_dim = 64;                                     // d per part (holistic: the one code's dim)
+  int codebook_size = 4096;                              // codes per part codebook (holistic: the one codebook)
+  int down_t = 2;                                        // T' = T / 2^down_t
+  int depth = 3;                                         // residual blocks per Resnet1D
+  int dilation_growth = 3;                               // dilations growth^(depth-1) .. 1 = 9, 3, 1
   bool latent_window_norm = true;  // divide each part's latent by its Frobenius norm over d x T' (ego4o-code.md §1)
   double ema_decay = 0.99;         // codebook EMA mu (vqvae.md §2)
   double commit_beta = 1.0;        // x sum over parts of the commitment MSE (the code's weight, ego4o-code.md §1)

@@ -50,8 +50,8 @@ void load_module_weights(torch::nn::Module& module, const std::string& file) {
     if (!t) t = buffers.find(name);
     if (!t || t->sizes().vec() != shape) {
       std::ostringstream s;
-      s << file << ": weights do not fit the model: '" << name << "' has shape "
-        << (t ? t->sizes() : at::IntArrayRef{}) << ", the model expects " << at::IntArrayRef(shape);
+      s << file << ": weights do not fit the model: '" << name << "' has shape " << (t ? t->sizes() : at::IntArrayRef{})
+        << ", the model expects " << at::IntArrayRef(shape);
       throw std::runtime_error(s.str());
     }
   }
@@ -69,7 +69,8 @@ std::vector<float> to_vector(const at::Tensor& t, const std::string& what) {
 
 at::Tensor read_feature_stats(const std::string& file, bool positive) {
   const core::NpyArray a = core::read_npy(file);
-  if (a.size() != kFeatureDim) throw std::runtime_error(file + ": expected 263 values, got " + std::to_string(a.size()));
+  if (a.size() != kFeatureDim)
+    throw std::runtime_error(file + ": expected 263 values, got " + std::to_string(a.size()));
   std::vector<float> v(a.data.begin(), a.data.end());
   for (size_t i = 0; i < v.size(); ++i) {
     if (!std::isfinite(v[i]) || (positive && !(v[i] > 0))) {
@@ -115,10 +116,8 @@ void save_vqvae(const std::string& dir, VqvaeImpl& model, const at::Tensor& mean
   nlohmann::json cj;
   vqvae_config_to_json(cfg, cj);
   info["config"] = cj;
-  info["files"] = {{"config", kVqvaeConfigFile},
-                   {"weights", kVqvaeWeightsFile},
-                   {"mean", kVqvaeMeanFile},
-                   {"std", kVqvaeStdFile}};
+  info["files"] = {
+      {"config", kVqvaeConfigFile}, {"weights", kVqvaeWeightsFile}, {"mean", kVqvaeMeanFile}, {"std", kVqvaeStdFile}};
   info["libtorch"] = TORCH_VERSION;
   info["training"] = training;
   const auto info_file = (d / kVqvaeInfoFile).string();

@@ -200,11 +200,12 @@ VqvaeImpl::VqvaeImpl(const VqvaeConfig& cfg) : cfg_(cfg) {
     std::vector<int64_t> idx(part_indices_[p].begin(), part_indices_[p].end());
     part_index_tensors_.push_back(torch::tensor(idx, torch::kLong));
     const auto in = static_cast<int64_t>(idx.size());
-    encoders_.push_back(register_module("encoder_" + names[p],
-                                        std::make_shared<EncoderImpl>(in, cfg.width, cfg.code_dim, cfg.down_t,
-                                                                      cfg.depth, cfg.dilation_growth)));
-    quantizers_.push_back(register_module(
-        "quantizer_" + names[p], std::make_shared<QuantizerEMAResetImpl>(cfg.codebook_size, cfg.code_dim, cfg.ema_decay)));
+    encoders_.push_back(register_module(
+        "encoder_" + names[p],
+        std::make_shared<EncoderImpl>(in, cfg.width, cfg.code_dim, cfg.down_t, cfg.depth, cfg.dilation_growth)));
+    quantizers_.push_back(
+        register_module("quantizer_" + names[p],
+                        std::make_shared<QuantizerEMAResetImpl>(cfg.codebook_size, cfg.code_dim, cfg.ema_decay)));
   }
   decoder_ = register_module("decoder", std::make_shared<DecoderImpl>(cfg.latent_channels(), cfg.width, kFeatureDim,
                                                                       cfg.down_t, cfg.depth, cfg.dilation_growth));

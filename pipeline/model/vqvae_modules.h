@@ -80,8 +80,8 @@ class QuantizerEMAResetImpl : public torch::nn::Module {
   // z [B, d, T']. In training mode initialises (first call) and updates the codebook after choosing codes.
   QuantizeResult forward(const at::Tensor& z);
 
-  at::Tensor nearest(const at::Tensor& x) const;           // x [N, d] -> [N] int64, squared-L2 argmin
-  at::Tensor dequantize(const at::Tensor& idx) const;      // any shape S -> S x d
+  at::Tensor nearest(const at::Tensor& x) const;       // x [N, d] -> [N] int64, squared-L2 argmin
+  at::Tensor dequantize(const at::Tensor& idx) const;  // any shape S -> S x d
   // The two halves of a training step, public for tests and tools. x [N, d], idx [N].
   void init_codebook(const at::Tensor& x);
   at::Tensor update_codebook(const at::Tensor& x, const at::Tensor& idx);  // returns batch perplexity

@@ -13,7 +13,7 @@ constexpr int kNumJoints = 22;
 
 // Part k = IMU slot k (conventions.md "Body parts = IMU slots"): root, head (+ spine), left arm,
 // right arm, left leg (+ left contacts), right leg (+ right contacts).
-constexpr std::array<std::string_view, kNumParts> kPartNames = {"root", "head", "left_arm",
+constexpr std::array<std::string_view, kNumParts> kPartNames = {"root",      "head",     "left_arm",
                                                                 "right_arm", "left_leg", "right_leg"};
 
 // SMPL joints of each part (ego4o-code.md §1). The root part holds joint 0 only.

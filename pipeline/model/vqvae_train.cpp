@@ -49,13 +49,14 @@ void copy_weights(VqvaeImpl& from, VqvaeImpl& to, const std::string& from_dir) {
   auto copy_all = [&](const torch::OrderedDict<std::string, at::Tensor>& src,
                       const torch::OrderedDict<std::string, at::Tensor>& dst, const char* what) {
     if (src.size() != dst.size()) {
-      throw std::invalid_argument("--init " + from_dir + ": " + std::to_string(src.size()) + " " + what + ", the config has " +
-                                  std::to_string(dst.size()) + " (a different architecture)");
+      throw std::invalid_argument("--init " + from_dir + ": " + std::to_string(src.size()) + " " + what +
+                                  ", the config has " + std::to_string(dst.size()) + " (a different architecture)");
     }
     for (const auto& kv : dst) {
       const at::Tensor* s = src.find(kv.key());
       if (s == nullptr || s->sizes() != kv.value().sizes()) {
-        throw std::invalid_argument("--init " + from_dir + ": " + what + " '" + kv.key() + "' is missing or has another shape");
+        throw std::invalid_argument("--init " + from_dir + ": " + what + " '" + kv.key() +
+                                    "' is missing or has another shape");
       }
       kv.value().copy_(*s);
     }
@@ -147,11 +148,11 @@ VqvaeTrainResult train_vqvae(const VqvaeConfig& cfg, const at::Tensor& train_in,
                  {"steps", opt.init->info.value("training", nlohmann::json::object()).value("steps", 0)}};
     if (!resuming) log->info("weights initialised from {} ({} steps)", opt.init->dir, init_info["steps"].get<int>());
   }
-  log->info("vqvae '{}' ({}): {} parameters, {} parts x {} codes x {} dims, width {}; {} train / {} val windows of {} "
-            "frames; batch {}, lr {}, {} steps ({} per epoch), threads {}",
-            cfg.name, model->kind(), model->parameter_count(), model->num_parts(), cfg.codebook_size, cfg.code_dim,
-            cfg.width, n, val.defined() ? val.size(0) : 0, train.size(1), batch, tc.lr, tc.steps, epoch_steps,
-            tc.threads);
+  log->info(
+      "vqvae '{}' ({}): {} parameters, {} parts x {} codes x {} dims, width {}; {} train / {} val windows of {} "
+      "frames; batch {}, lr {}, {} steps ({} per epoch), threads {}",
+      cfg.name, model->kind(), model->parameter_count(), model->num_parts(), cfg.codebook_size, cfg.code_dim, cfg.width,
+      n, val.defined() ? val.size(0) : 0, train.size(1), batch, tc.lr, tc.steps, epoch_steps, tc.threads);
 
   VqvaeTrainResult res;
   const auto t_start = Clock::now();
@@ -218,11 +219,12 @@ VqvaeTrainResult train_vqvae(const VqvaeConfig& cfg, const at::Tensor& train_in,
       alive /= model->num_parts();
       const double used = codes_seen.to(torch::kDouble).mean().item<double>();
       const double ppl = out.perplexity.mean().item<double>();
-      log->info("step {}/{} loss {:.5f} recon {:.5f} commit {:.3g}{} usage {:.1f}% alive {:.1f}% ppl {:.1f} "
-                "lr {:.3g} {:.2f} steps/s eta {}",
-                step, tc.steps, acc_loss / acc_n, acc_recon / acc_n, acc_commit / acc_n,
-                joint_loss ? fmt::format(" joint {:.3g}", acc_joint / acc_n) : std::string(), 100.0 * used,
-                100.0 * alive, ppl, lr, rate, format_duration(rate > 0 ? (tc.steps - step) / rate : -1));
+      log->info(
+          "step {}/{} loss {:.5f} recon {:.5f} commit {:.3g}{} usage {:.1f}% alive {:.1f}% ppl {:.1f} "
+          "lr {:.3g} {:.2f} steps/s eta {}",
+          step, tc.steps, acc_loss / acc_n, acc_recon / acc_n, acc_commit / acc_n,
+          joint_loss ? fmt::format(" joint {:.3g}", acc_joint / acc_n) : std::string(), 100.0 * used, 100.0 * alive,
+          ppl, lr, rate, format_duration(rate > 0 ? (tc.steps - step) / rate : -1));
       codes_seen.zero_();
       t_last = now;
       step_last = step;

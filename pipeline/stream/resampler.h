@@ -79,8 +79,8 @@ struct ResamplerStats {
 // inserted. So the frames are a function of the order of add() calls only: batching, or how late
 // poll() runs, changes nothing, and a replay that adds the recorded samples in their recorded order
 // reproduces the live frames. Samples must not be stamped in the future (core::DeviceClockMapper
-// guarantees host_t_ns <= arrival; the daemon refuses live stamps over 1 s ahead). The wall clock is a fallback for silence only: poll(now)
-// also emits frame k once now >= t_k + max_latency_s + stale_after_s, so frames (absent ones)
+// guarantees host_t_ns <= arrival; the daemon refuses live stamps over 1 s ahead). The wall clock is a fallback for
+// silence only: poll(now) also emits frame k once now >= t_k + max_latency_s + stale_after_s, so frames (absent ones)
 // keep coming when every sensor has stopped. Frames start at the first grid time at or after the
 // first sample and follow without gaps, unless the stream jumps ahead by more than
 // max_backlog_frames (then the older frames are skipped, counted).

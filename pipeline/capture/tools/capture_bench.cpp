@@ -62,7 +62,9 @@ dataset::Dataset synthetic(int64_t n, int64_t frames) {
   raw.select(2, 3).add_(0.9);
   const auto joints = model::recover_from_ric(raw).contiguous();
   const auto imu = torch::randn({n, frames, 5, 12}).contiguous();
-  auto vec = [](const at::Tensor& x) { return std::vector<float>(x.data_ptr<float>(), x.data_ptr<float>() + x.numel()); };
+  auto vec = [](const at::Tensor& x) {
+    return std::vector<float>(x.data_ptr<float>(), x.data_ptr<float>() + x.numel());
+  };
   s.features = vec(raw.contiguous());
   s.joints = vec(joints);
   s.imu = vec(imu);
@@ -81,7 +83,8 @@ model::LoadedVqvae fresh_vqvae(const std::string& config_file, const dataset::Da
   v.model->train();
   {
     torch::NoGradGuard ng;
-    const auto f = torch::from_blob(const_cast<float*>(d.train.features.data()), {d.train.windows, d.train.frames, 263});
+    const auto f =
+        torch::from_blob(const_cast<float*>(d.train.features.data()), {d.train.windows, d.train.frames, 263});
     v.model->forward(f.narrow(0, 0, std::min<int64_t>(64, d.train.windows)));
   }
   v.model->eval();
@@ -107,7 +110,8 @@ int speed(const std::string& root) {
     const auto codes = torch::randint(0, 4096, {1, 6, 37}, torch::kLong);
     const double ms_dec = median_ms([&] { vq->decode_indices(codes); }, 10);
     std::cout << "paper encoder: " << enc->parameter_count() << " parameters (K 4096); forward of one 148-frame "
-              << "window (224 tokens) " << ms << " ms median; + paper VQ-VAE decode_indices " << ms_dec << " ms" << std::endl;
+              << "window (224 tokens) " << ms << " ms median; + paper VQ-VAE decode_indices " << ms_dec << " ms"
+              << std::endl;
   }
   {
     MultiModalEncoder enc(cpu, 512);
@@ -127,7 +131,8 @@ int speed(const std::string& root) {
     net->eval();
     c10::InferenceMode im;
     const double ms = median_ms([&] { net->forward(torch::randn({1, 148, 60})); }, 10);
-    std::cout << "baseline: " << net->parameter_count() << " parameters; forward of one window " << ms << " ms" << std::endl;
+    std::cout << "baseline: " << net->parameter_count() << " parameters; forward of one window " << ms << " ms"
+              << std::endl;
   }
   // Training speed at the cpu presets' batch on synthetic 148-frame windows (the real data has the same shapes).
   const auto d = synthetic(std::max(4 * cpu.train.batch, 128), 148);
@@ -177,15 +182,27 @@ int profile(const std::string& root, int threads, const std::string& vq_dir) {
   enc->train();
   const auto tok = torch::randn({b, 37, 6, 36});
   const auto codes = torch::randint(0, 512, {b, 6, 37}, torch::kLong);
-  const double fwd = median_ms([&] { torch::NoGradGuard ng; enc->forward(tok); }, 5);
-  const double fb = median_ms([&] {
-    auto l = torch::nn::functional::cross_entropy(enc->forward(tok).reshape({-1, 512}), codes.reshape({-1}));
-    l.backward();
-  }, 5);
+  const double fwd = median_ms(
+      [&] {
+        torch::NoGradGuard ng;
+        enc->forward(tok);
+      },
+      5);
+  const double fb = median_ms(
+      [&] {
+        auto l = torch::nn::functional::cross_entropy(enc->forward(tok).reshape({-1, 512}), codes.reshape({-1}));
+        l.backward();
+      },
+      5);
   auto layer = torch::nn::TransformerEncoderLayer(
       torch::nn::TransformerEncoderLayerOptions(cpu.d_model, cpu.heads).dim_feedforward(cpu.ffn1).dropout(0.1));
   const auto x = torch::randn({224, b, cpu.d_model}, torch::requires_grad());
-  const double l_f = median_ms([&] { torch::NoGradGuard ng; layer(x); }, 5);
+  const double l_f = median_ms(
+      [&] {
+        torch::NoGradGuard ng;
+        layer(x);
+      },
+      5);
   const double l_fb = median_ms([&] { layer(x).sum().backward(); }, 5);
   auto mha = torch::nn::MultiheadAttention(torch::nn::MultiheadAttentionOptions(cpu.d_model, cpu.heads).dropout(0.1));
   const double a_fb = median_ms([&] { std::get<0>(mha(x, x, x)).sum().backward(); }, 5);
@@ -201,21 +218,29 @@ int profile(const std::string& root, int threads, const std::string& vq_dir) {
     MultiModalEncoder e2(cpu, k);
     e2->train();
     const auto target = torch::randn({b, 148, 263});
-    const double enc_ms = median_ms([&] {
-      auto l = torch::nn::functional::cross_entropy(e2->forward(tok).reshape({-1, k}), codes.remainder(k).reshape({-1}));
-      l.backward();
-    }, 3);
-    const double dec_ms = median_ms([&] {
-      auto logits = torch::randn({b, 6, 37, k}, torch::requires_grad());
-      auto dec = vq.model->decode_latents(codes_to_latents(gumbel_softmax_hard(logits, 1.0), *vq.model));
-      torch::mse_loss(dec, target).backward();
-    }, 3);
-    const double dec_f = median_ms([&] {
-      torch::NoGradGuard ng;
-      vq.model->decode_indices(codes.remainder(k));
-    }, 3);
+    const double enc_ms = median_ms(
+        [&] {
+          auto l =
+              torch::nn::functional::cross_entropy(e2->forward(tok).reshape({-1, k}), codes.remainder(k).reshape({-1}));
+          l.backward();
+        },
+        3);
+    const double dec_ms = median_ms(
+        [&] {
+          auto logits = torch::randn({b, 6, 37, k}, torch::requires_grad());
+          auto dec = vq.model->decode_latents(codes_to_latents(gumbel_softmax_hard(logits, 1.0), *vq.model));
+          torch::mse_loss(dec, target).backward();
+        },
+        3);
+    const double dec_f = median_ms(
+        [&] {
+          torch::NoGradGuard ng;
+          vq.model->decode_indices(codes.remainder(k));
+        },
+        3);
     std::cout << "training step parts at batch " << b << ": encoder f+b (CE) " << enc_ms << " ms; Gumbel + decoder f+b "
-              << dec_ms << " ms (decoder forward alone " << dec_f << " ms), VQ-VAE width " << vq.config.width << std::endl;
+              << dec_ms << " ms (decoder forward alone " << dec_f << " ms), VQ-VAE width " << vq.config.width
+              << std::endl;
   }
   for (int h : {512, 256, 128}) {
     auto c = default_baseline_config();
@@ -291,7 +316,8 @@ int eval(const std::string& ds_dir, const std::string& model_dir, bool noisy, in
 int main(int argc, char** argv) {
   std::vector<std::string> a(argv + 1, argv + argc);
   try {
-    if (!a.empty() && a[0] == "profile") return profile(EGO4O_SOURCE_DIR, a.size() > 1 ? std::stoi(a[1]) : 2, a.size() > 2 ? a[2] : "");
+    if (!a.empty() && a[0] == "profile")
+      return profile(EGO4O_SOURCE_DIR, a.size() > 1 ? std::stoi(a[1]) : 2, a.size() > 2 ? a[2] : "");
     if (a.size() >= 2 && a[0] == "check") return check(a[1]);
     if (!a.empty() && a[0] == "speed") return speed(a.size() > 2 && a[1] == "--root" ? a[2] : EGO4O_SOURCE_DIR);
     if (a.size() >= 5 && a[0] == "train-encoder") {
