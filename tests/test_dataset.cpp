@@ -127,10 +127,35 @@ TEST_CASE("sources are found, named, de-duplicated and split by subject", "[data
   int val = 0;
   for (const auto& f : files) val += f.split == "val";
   CHECK(val >= 4);
-  // An AMC without its skeleton is an error naming the file.
+  // An AMC without its skeleton is found and fails when it is loaded, naming the file, like any unreadable clip
+  // (the build goes on); a BVH of the same trial is kept instead of it.
   touch(dir / "lonely/99_01.amc");
-  CHECK_THROWS_WITH(dataset::discover_sources({(dir / "lonely").string()}, nullptr), Catch::Contains("99_01.amc"));
+  const auto lonely = dataset::discover_sources({(dir / "lonely").string()}, nullptr);
+  REQUIRE(lonely.size() == 1);
+  CHECK(lonely[0].asf_path.empty());
+  CHECK_THROWS_WITH(dataset::load_clip(lonely[0]),
+                    Catch::Contains("99_01.amc") && Catch::Contains("no .asf skeleton found"));
+  touch(dir / "lonely2/99_02.amc");
+  touch(dir / "lonely2/99_02.bvh");
+  const auto pair = dataset::discover_sources({(dir / "lonely2").string()}, nullptr);
+  REQUIRE(pair.size() == 1);
+  CHECK(pair[0].format == dataset::SourceFormat::kBvh);
   CHECK_THROWS_WITH(dataset::discover_sources({(dir / "nope").string()}, nullptr), Catch::Contains("nope"));
+}
+
+TEST_CASE("source discovery survives a symlink loop and finds exp-map files that start with a blank line",
+          "[dataset]") {
+  const auto dir = test::temp_dir("catalog_walk");
+  touch(dir / "in/x/02_01.bvh");
+  touch(dir / "in/exp/cmu_mocap/test/walking/walking_3.txt", "\n" + expmap_row());
+  std::error_code ec;
+  std::filesystem::create_directory_symlink("..", dir / "in/x/up", ec);  // in/x/up/x/up/... for ever
+  REQUIRE_FALSE(ec);
+  std::vector<std::string> notes;
+  const auto files = dataset::discover_sources({(dir / "in").string()}, &notes);
+  REQUIRE(files.size() == 2);
+  CHECK(files[0].format == dataset::SourceFormat::kExpmapCsv);
+  CHECK(files[1].trial == "cmu:02_01");
 }
 
 TEST_CASE("mirroring a motion twice is the identity and keeps T-pose rotations identity", "[dataset]") {

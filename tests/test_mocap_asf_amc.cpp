@@ -153,6 +153,41 @@ TEST_CASE("malformed ASF/AMC give errors that name the file and line", "[mocap][
   CHECK_THAT(bad_amc("hole.amc", replace(amc, "ltibia 0\n", "")), Contains("hole.amc:") && Contains("ltibia"));
   CHECK_THAT(bad_amc("empty.amc", ":FULLY-SPECIFIED\n:DEGREES\n"), Contains("empty.amc:") && Contains("no frames"));
   CHECK_THAT(bad_amc("order.amc", replace(amc, "\n2\n", "\n3\n")), Contains("order.amc:8:") && Contains("follows"));
+  // A frame number near the long range (frame_number + 1 would overflow) and a sign after '+'.
+  CHECK_THAT(bad_amc("big.amc", replace(amc, "\n1\n", "\n9223372036854775807\n")),
+             Contains("big.amc:") && Contains("out of range"));
+  CHECK_THAT(bad_amc("sign.amc", replace(amc, "ltibia 0", "ltibia +-1")), Contains("sign.amc:7:") && Contains("+-1"));
+  // A second dof line would add to the first and be blamed on the AMC.
+  CHECK_THAT(bad_asf("dof2.asf", replace(asf, "    dof rx\n", "    dof rx\n    dof ry\n")),
+             Contains("dof2.asf:41:") && Contains("second dof line"));
+  // A length unit off by 10x or more: the body would be 5.6 cm or 5.6 m from root to foot.
+  CHECK_THAT(bad_asf("units.asf", replace(asf, "length 0.45", "length 4.5")),
+             Contains("units.asf:6:") && Contains("longest chain") && Contains("0.0564"));
+  CHECK_THAT(bad_asf("units2.asf", replace(asf, "length 0.45", "length 0.045")),
+             Contains("units2.asf:6:") && Contains("5.64 m"));
+}
+
+TEST_CASE("an ASF with more bones than the importer holds is refused where the limit is crossed", "[mocap][asf]") {
+  // Bones without dofs cost the AMC no bytes per frame but each one 96 B per frame in memory.
+  const auto dir = test::temp_dir("mocap_asf_many");
+  std::string asf = slurp(kFix + "tiny.asf");
+  std::string extra;
+  for (int i = 0; i < mocap::kMaxJoints; ++i) {
+    extra += "  begin\n     id " + std::to_string(10 + i) + "\n     name x" + std::to_string(i) +
+             "\n     direction 1 0 0\n     length 0.1\n     axis 0 0 0  XYZ\n  end\n";
+  }
+  asf = replace(asf, ":hierarchy", extra + ":hierarchy");  // refused in :bonedata, before the hierarchy
+  spit(dir / "many.asf", asf);
+  const std::string err = parse_error([&] { mocap::load_amc((dir / "many.asf").string(), kFix + "tiny.amc", 60.0); });
+  CHECK_THAT(err, Contains("many.asf:") && Contains("1001 joints") && Contains("at most 1000"));
+}
+
+TEST_CASE("check_import_size bounds joints and frames x joints", "[mocap]") {
+  CHECK_NOTHROW(mocap::check_import_size("a.bvh", 3, 100'000, 200));
+  CHECK_THAT(parse_error([] { mocap::check_import_size("a.bvh", 3, 100'001, 200); }),
+             Contains("a.bvh:3:") && Contains("100001 frames x 200 joints") && Contains("split the take"));
+  CHECK_THAT(parse_error([] { mocap::check_import_size("a.bvh", 7, 1, mocap::kMaxJoints + 1); }),
+             Contains("a.bvh:7:") && Contains("1001 joints"));
 }
 
 TEST_CASE("find_asf_for finds the skeleton of CMU and HDM05 layouts", "[mocap][asf]") {

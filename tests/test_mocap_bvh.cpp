@@ -139,8 +139,43 @@ TEST_CASE("malformed BVH give errors that name the file and line", "[mocap][bvh]
   const std::string ft = s.substr(frame_time_line, s.find('\n', frame_time_line) - frame_time_line);
   CHECK_THAT(bad("ms.bvh", replace(s, ft, "Frame Time: 33.333")), Contains("ms.bvh:") && Contains("Frame Time 33.333"));
   CHECK_THAT(bad("huge.bvh", replace(s, ft, "Frame Time: 1e300")), Contains("huge.bvh:") && Contains("outside"));
+  // A stray number on the Frames or Frame Time line (which one would be meant?).
+  CHECK_THAT(bad("frames2.bvh", replace(s, "Frames: 2", "Frames: 2 20")),
+             Contains("frames2.bvh:22:") && Contains("Frames"));
+  CHECK_THAT(bad("time2.bvh", replace(s, ft, "Frame Time: 0.5 junk 0.016667")),
+             Contains("time2.bvh:23:") && Contains("Frame Time"));
+  CHECK(parse_error([&] {
+          spit(dir / "detached.bvh", replace(replace(s, "Frames: 2", "Frames : 2"), ft, "Frame Time : 0.0333333"));
+          mocap::load_bvh((dir / "detached.bvh").string(), 30.0);
+        }) == "");
+  CHECK_THAT(bad("endjoint.bvh",
+                 replace(s, "        OFFSET 0 -45 0\n      }", "        OFFSET 0 -45 0\n        JOINT Toe\n      }")),
+             Contains("endjoint.bvh:17:") && Contains("inside an End Site"));
+  CHECK_THAT(bad("sign.bvh", replace(s, "5 90 0 0 0 90 90", "5 90 0 0 0 +-90 90")),
+             Contains("sign.bvh:25:") && Contains("+-90"));
   CHECK_THAT(bad("notbvh.bvh", "hello\n"), Contains("notbvh.bvh:1:"));
   CHECK_THAT(bad("empty.bvh", ""), Contains("empty.bvh:") && Contains("HIERARCHY"));
+}
+
+TEST_CASE("a BVH whose joints and frames would take gigabytes is refused before they are allocated", "[mocap][bvh]") {
+  // Joints without channels cost no bytes per frame line, but 96 B per frame each once loaded.
+  const auto dir = test::temp_dir("mocap_bvh_big");
+  std::string s = "HIERARCHY\nROOT Hips\n{\n  OFFSET 0 90 0\n  CHANNELS 1 Yposition\n";
+  for (int i = 0; i < 400; ++i) s += "  JOINT J" + std::to_string(i) + "\n  {\n    OFFSET 1 0 0\n    CHANNELS 0\n  }\n";
+  const long frames = mocap::kMaxJointFrames / 401 + 1;
+  s += "}\nMOTION\nFrames: " + std::to_string(frames) + "\nFrame Time: 0.01\n";
+  for (long t = 0; t < frames; ++t) s += "0\n";
+  spit(dir / "wide.bvh", s);
+  const std::string err = parse_error([&] { mocap::load_bvh((dir / "wide.bvh").string(), 30.0); });
+  CHECK_THAT(err, Contains("wide.bvh:2008:") && Contains(std::to_string(frames) + " frames x 401 joints") &&
+                      Contains("split the take"));
+
+  std::string many = "HIERARCHY\nROOT Hips\n{\n  OFFSET 0 90 0\n  CHANNELS 1 Yposition\n";
+  for (int i = 0; i < mocap::kMaxJoints; ++i)
+    many += "  JOINT J" + std::to_string(i) + "\n  {\n    OFFSET 1 0 0\n  }\n";
+  spit(dir / "many.bvh", many);
+  CHECK_THAT(parse_error([&] { mocap::load_bvh((dir / "many.bvh").string(), 30.0); }),
+             Contains("many.bvh:") && Contains("1001 joints"));
 }
 
 TEST_CASE("load_motion picks the parser by extension and content", "[mocap]") {

@@ -11,6 +11,8 @@
 #include <set>
 #include <stdexcept>
 
+#include "pipeline/mocap/mocap.h"
+
 namespace ego4o::dataset {
 
 namespace fs = std::filesystem;
@@ -75,11 +77,15 @@ void name_source(SourceFile& f) {
   }
 }
 
+// The first non-blank line (load_motion skips blank ones too) holds 117 comma-separated values.
 bool looks_like_expmap_row(const fs::path& p) {
   std::ifstream in(p);
   std::string line;
-  if (!std::getline(in, line)) return false;
-  return std::count(line.begin(), line.end(), ',') == 116;
+  while (std::getline(in, line)) {
+    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+    return std::count(line.begin(), line.end(), ',') == 116;
+  }
+  return false;
 }
 
 void add_file(const fs::path& p, std::vector<SourceFile>& out) {
@@ -88,24 +94,9 @@ void add_file(const fs::path& p, std::vector<SourceFile>& out) {
   f.path = p.string();
   if (ext == ".amc") {
     f.format = SourceFormat::kAmc;
-    // The skeleton: <subject>.asf beside it (CMU) or asf/HDM_<actor>.asf one level up (HDM05).
-    const std::string stem = p.stem().string();
-    std::vector<fs::path> candidates;
-    const auto us = stem.find('_');
-    if (us != std::string::npos) candidates.push_back(p.parent_path() / (stem.substr(0, us) + ".asf"));
-    std::smatch m;
-    static const std::regex hdm(R"(HDM_([a-z]{2})_)");
-    if (std::regex_search(stem, m, hdm)) {
-      candidates.push_back(p.parent_path() / ("HDM_" + m[1].str() + ".asf"));
-      candidates.push_back(p.parent_path().parent_path() / "asf" / ("HDM_" + m[1].str() + ".asf"));
-    }
-    for (const auto& c : candidates) {
-      if (fs::exists(c)) {
-        f.asf_path = c.string();
-        break;
-      }
-    }
-    if (f.asf_path.empty()) throw std::runtime_error(f.path + ": no matching .asf skeleton found beside it");
+    // The skeleton lookup load_motion uses (07_03 -> 07.asf beside it, HDM_bd_... -> asf/HDM_bd.asf). None
+    // found: the clip fails when it is loaded, counted and noted like any unreadable file, not the build.
+    f.asf_path = mocap::find_asf_for(f.path).value_or("");
   } else if (ext == ".bvh") {
     f.format = SourceFormat::kBvh;
   } else if ((ext == ".txt" || ext == ".csv") && looks_like_expmap_row(p)) {
@@ -115,6 +106,31 @@ void add_file(const fs::path& p, std::vector<SourceFile>& out) {
   }
   name_source(f);
   out.push_back(std::move(f));
+}
+
+// Collects the regular files under `dir`, following symlinked folders, each real folder once: a link back up
+// (x/up -> ..) would otherwise loop until the path is too long, and one unreadable folder must not end the
+// walk. What cannot be read is noted and left out.
+void walk(const fs::path& dir, std::set<fs::path>& walked, std::vector<fs::path>& files,
+          std::vector<std::string>* notes) {
+  std::error_code ec;
+  const fs::path real = fs::canonical(dir, ec);
+  if (ec) {
+    if (notes) notes->push_back(dir.string() + ": skipped (" + ec.message() + ")");
+    return;
+  }
+  if (!walked.insert(real).second) return;  // reached again through a symlink
+  for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+    std::error_code type_ec;
+    if (it->is_directory(type_ec)) {
+      walk(it->path(), walked, files, notes);
+    } else if (it->is_regular_file(type_ec)) {
+      files.push_back(it->path());
+    } else if (type_ec && notes) {
+      notes->push_back(it->path().string() + ": skipped (" + type_ec.message() + ")");
+    }
+  }
+  if (ec && notes) notes->push_back(dir.string() + ": not read to the end (" + ec.message() + ")");
 }
 
 }  // namespace
@@ -128,9 +144,8 @@ std::vector<SourceFile> discover_sources(const std::vector<std::string>& inputs,
       add_file(p, all);
     } else if (fs::is_directory(p, ec)) {
       std::vector<fs::path> files;
-      for (const auto& e : fs::recursive_directory_iterator(p, fs::directory_options::follow_directory_symlink)) {
-        if (e.is_regular_file()) files.push_back(e.path());
-      }
+      std::set<fs::path> walked;
+      walk(p, walked, files, notes);
       std::sort(files.begin(), files.end());
       for (const auto& f : files) add_file(f, all);
     } else {
@@ -152,7 +167,10 @@ std::vector<SourceFile> discover_sources(const std::vector<std::string>& inputs,
       continue;
     }
     SourceFile& kept = out[it->second];
-    const bool prefer_new = f.format == SourceFormat::kAmc && kept.format != SourceFormat::kAmc;
+    // AMC is preferred over the BVH conversion of the same trial, unless its skeleton is missing.
+    const auto usable = [](const SourceFile& s) { return s.format != SourceFormat::kAmc || !s.asf_path.empty(); };
+    const bool prefer_new =
+        usable(f) && (!usable(kept) || (f.format == SourceFormat::kAmc && kept.format != SourceFormat::kAmc));
     if (notes) {
       notes->push_back((prefer_new ? kept.path : f.path) + ": skipped, the same recording as " +
                        (prefer_new ? f.path : kept.path));

@@ -132,8 +132,12 @@ json inspect_dataset(const Dataset& d) {
 
 std::string format_inspection(const json& r) {
   std::ostringstream o;
+  // A window of `window` source frames yields fewer feature frames (velocities need a next frame, then a
+  // multiple of 4): say both, as the trainers print the second.
+  const auto& per_window =
+      r["splits"]["train"].contains("frames_per_window") ? r["splits"]["train"]["frames_per_window"] : r["window"];
   o << "dataset " << r["dir"].get<std::string>() << ": " << r["clips"] << " clips at " << r["fps"]
-    << " fps, windows of " << r["window"] << " frames\n";
+    << " fps, windows of " << per_window << " feature frames (from " << r["window"] << " source frames)\n";
   for (const auto& name : {"train", "val"}) {
     const auto& s = r["splits"][name];
     char line[256];

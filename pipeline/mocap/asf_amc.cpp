@@ -1,4 +1,5 @@
-// Acclaim ASF (skeleton) and AMC (motion) parsers and their forward kinematics (docs/DATA-importers.md).
+// Acclaim ASF (skeleton) and AMC (motion) parsers and their forward kinematics (docs/DATA.md).
+#include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
 #include <cmath>
@@ -64,6 +65,7 @@ struct RootChannel {
 struct AsfSkeleton {
   std::string file;
   double length_unit = 1.0;  // ":units length": file values * (1 / length_unit) are inches
+  int length_line = 0;       // where it was given (0: not given)
   bool angle_deg = true;
   std::vector<RootChannel> root_channels;
   std::vector<int> root_rot_axes;
@@ -104,6 +106,7 @@ AsfSkeleton parse_asf(const std::string& path) {
       if (tok.size() < 2) r.fail("unit " + text::quoted(key) + " without a value");
       if (key == "length") {
         s.length_unit = text::need_double(r, tok[1], "units length");
+        s.length_line = r.line_no();
         if (!(s.length_unit > 0)) r.fail("units length must be > 0");
       } else if (key == "angle") {
         if (text::iequals(tok[1], "deg") || text::iequals(tok[1], "degree") || text::iequals(tok[1], "degrees")) {
@@ -155,6 +158,7 @@ AsfSkeleton parse_asf(const std::string& path) {
         in_bone = true;
         s.bones.emplace_back();
         s.bones.back().line = r.line_no();
+        check_import_size(path, r.line_no(), 0, static_cast<int>(s.bones.size()) + 1);  // + the root
         continue;
       }
       if (!in_bone) r.fail("bone data " + text::quoted(key) + " outside begin/end");
@@ -192,6 +196,7 @@ AsfSkeleton parse_asf(const std::string& path) {
         }
         b.has_axis = true;
       } else if (key == "dof") {
+        if (!b.dof_axes.empty()) r.fail("a second dof line in bone '" + b.name + "'");
         int seen = 0;
         for (size_t i = 1; i < tok.size(); ++i) {
           const std::string_view d = tok[i];
@@ -332,6 +337,8 @@ SourceMotion load_amc(const std::string& asf_path, const std::string& amc_path, 
     text::split_ws(line, tok);
     long num;
     if (tok.size() == 1 && text::parse_int(tok[0], num)) {
+      // Bounded first: "frame_number + 1" below must not overflow.
+      if (num < -1'000'000'000 || num > 1'000'000'000) r.fail("frame number " + std::to_string(num) + " out of range");
       if (frames > 0) {
         close_frame();
         if (num != frame_number + 1) {
@@ -386,6 +393,23 @@ SourceMotion load_amc(const std::string& asf_path, const std::string& amc_path, 
   m.format = Format::kAsfAmc;
   m.metres_per_unit = 0.0254 / s.length_unit;
   m.unit_rule = "ASF :units length " + std::to_string(s.length_unit) + " (inches * length)";
+  {
+    // A person's longest chain from the root (pelvis -> fingertip) is about 1.0-1.4 m. A length unit off by
+    // 10x or more gives a body that the uniform skeleton hides and IMUs of 1e6 m/s^2 that nothing else would.
+    std::vector<double> chain_m(s.bones.size(), 0.0);
+    double longest_m = 0.0;
+    for (int b : s.topo) {
+      const AsfBone& bone = s.bones[b];
+      chain_m[b] = (bone.parent < 0 ? 0.0 : chain_m[bone.parent]) + bone.length * m.metres_per_unit;
+      longest_m = std::max(longest_m, chain_m[b]);
+    }
+    if (!(longest_m >= 0.3 && longest_m <= 4.0)) {
+      throw ParseError(asf_path, s.length_line,
+                       fmt::format(":units length {:g} makes the longest chain from the root {:.3g} m; a person's "
+                                   "is about 1.0-1.4 m (0.3-4 m accepted)",
+                                   s.length_unit, longest_m));
+    }
+  }
   if (fps > 0) {
     m.fps = fps;
   } else {
@@ -427,6 +451,7 @@ SourceMotion load_amc(const std::string& asf_path, const std::string& amc_path, 
     m.rest_offset_m.push_back(s.bones[b].dir * s.bones[b].length * m.metres_per_unit);
   }
   const int J = static_cast<int>(m.joint_names.size());
+  check_import_size(amc_path, frame_line, frames, J);
   m.p_world_m = core::JointSeq(frames, J);
   m.R_world_joint.assign(static_cast<size_t>(frames) * J, Mat3::Identity());
 

@@ -97,6 +97,7 @@ SourceMotion load_bvh(const std::string& path, double fps, double metres_per_uni
     if (!seen_hierarchy) r.fail("expected HIERARCHY, got " + text::quoted(line));
     if (key == "ROOT" || key == "JOINT" || key == "End") {
       if (pending >= 0) r.fail("a joint declared before the previous one's '{'");
+      if (!stack.empty() && joints[stack.back()].end_site) r.fail(std::string(key) + " inside an End Site");
       BvhJoint j;
       j.line = r.line_no();
       if (key == "End") {
@@ -120,6 +121,7 @@ SourceMotion load_bvh(const std::string& path, double fps, double metres_per_uni
           j.parent = stack.empty() ? -1 : stack.back();
           joints.push_back(std::move(j));
           if (!names.insert(joints.back().name).second) r.fail("joint name '" + joints.back().name + "' used twice");
+          check_import_size(path, r.line_no(), 0, static_cast<int>(joints.size()));
           stack.push_back(static_cast<int>(joints.size()) - 1);
           continue;
         }
@@ -127,6 +129,7 @@ SourceMotion load_bvh(const std::string& path, double fps, double metres_per_uni
       j.parent = stack.empty() ? -1 : stack.back();
       joints.push_back(std::move(j));
       if (!names.insert(joints.back().name).second) r.fail("joint name '" + joints.back().name + "' used twice");
+      check_import_size(path, r.line_no(), 0, static_cast<int>(joints.size()));
       pending = static_cast<int>(joints.size()) - 1;
       if (tok.back() == "{" && key == "End") open_brace();
       continue;
@@ -196,21 +199,24 @@ SourceMotion load_bvh(const std::string& path, double fps, double metres_per_uni
 
   // Frames: and Frame Time: lines (the colon may be detached).
   long declared_frames = -1;
+  int frames_line = 0;
   double frame_time = 0.0;
   while ((declared_frames < 0 || frame_time <= 0.0) && r.next(line)) {
     line = text::trim(line);
     if (line.empty()) continue;
     text::split_ws(line, tok);
     if (declared_frames < 0) {
-      if (!(tok[0] == "Frames:" || (tok[0] == "Frames" && tok.size() > 1 && tok[1] == ":"))) {
+      // Exactly "Frames: N" or "Frames : N": a stray token would leave it unclear which number is meant.
+      if (!((tok[0] == "Frames:" && tok.size() == 2) || (tok[0] == "Frames" && tok.size() == 3 && tok[1] == ":"))) {
         r.fail("expected 'Frames: N', got " + text::quoted(line));
       }
       declared_frames = text::need_int(r, tok.back(), "Frames");
-      if (declared_frames < 0 || tok.size() > 3) r.fail("bad Frames line " + text::quoted(line));
+      frames_line = r.line_no();
+      if (declared_frames < 0) r.fail("bad Frames line " + text::quoted(line));
     } else {
-      if (tok.size() < 3 || tok[0] != "Frame" || (tok[1] != "Time:" && !(tok[1] == "Time" && tok[2] == ":"))) {
-        r.fail("expected 'Frame Time: dt', got " + text::quoted(line));
-      }
+      const bool attached = tok.size() == 3 && tok[0] == "Frame" && tok[1] == "Time:";
+      const bool detached = tok.size() == 4 && tok[0] == "Frame" && tok[1] == "Time" && tok[2] == ":";
+      if (!attached && !detached) r.fail("expected 'Frame Time: dt', got " + text::quoted(line));
       frame_time = text::need_double(r, tok.back(), "Frame Time");
       if (!(frame_time >= 1.0 / kMaxFileFps && frame_time <= 1.0 / kMinFileFps)) {
         r.fail("Frame Time " + std::string(tok.back()) + " s is outside [0.001, 1] (1 to 1000 frames per second)");
@@ -283,6 +289,7 @@ SourceMotion load_bvh(const std::string& path, double fps, double metres_per_uni
 
   // Forward kinematics: local = translation (OFFSET, or the position channels where present) and the
   // rotation channels composed in file order (Rz * Rx * Ry for "Zrotation Xrotation Yrotation").
+  check_import_size(path, frames_line, frames, J);
   m.p_world_m = core::JointSeq(static_cast<int>(frames), J);
   m.R_world_joint.assign(static_cast<size_t>(frames) * J, Mat3::Identity());
   for (long t = 0; t < frames; ++t) {

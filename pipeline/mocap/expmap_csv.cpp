@@ -39,6 +39,14 @@ ExpmapSkeleton read_skeleton(const std::string& path) {
     const auto& joints = j.at("joints");
     for (size_t i = 0; i < joints.size(); ++i) {
       const auto& e = joints[i];
+      // get<int>() truncates 0.7 to 0 and is undefined for 1e30: whole numbers only.
+      for (const char* key : {"index", "parent"}) {
+        const auto& v = e.at(key);
+        if (!v.is_number_integer() || v.get<int64_t>() < -1 || v.get<int64_t>() > 100000) {
+          throw ParseError(path, 0,
+                           "joint " + std::to_string(i) + ": '" + key + "' must be a whole number, got " + v.dump());
+        }
+      }
       if (e.at("index").get<int>() != static_cast<int>(i)) throw ParseError(path, 0, "joints out of index order");
       const int parent = e.at("parent").get<int>();
       if (parent >= static_cast<int>(i) || (parent < 0 && i != 0) || (i == 0 && parent != -1)) {

@@ -1,4 +1,4 @@
-// The source-skeleton -> SMPL-22 joint maps (docs/DATA-importers.md "Joint maps" explains each choice).
+// The source-skeleton -> SMPL-22 joint maps (docs/DATA.md "Joint maps" explains each choice).
 #include "pipeline/mocap/joint_maps.h"
 
 namespace ego4o::mocap::maps {

@@ -1,4 +1,4 @@
-// The source-skeleton -> SMPL-22 joint maps, one per skeleton flavour (tables in docs/DATA-importers.md).
+// The source-skeleton -> SMPL-22 joint maps, one per skeleton flavour (tables in docs/DATA.md).
 #pragma once
 
 #include <array>

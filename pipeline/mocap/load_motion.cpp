@@ -11,6 +11,19 @@ namespace ego4o::mocap {
 
 namespace fs = std::filesystem;
 
+void check_import_size(const std::string& file, int line, long frames, int joints) {
+  if (joints > kMaxJoints) {
+    throw ParseError(file, line,
+                     std::to_string(joints) + " joints; this importer takes at most " + std::to_string(kMaxJoints));
+  }
+  if (frames > kMaxJointFrames / std::max(joints, 1)) {
+    throw ParseError(file, line,
+                     std::to_string(frames) + " frames x " + std::to_string(joints) + " joints is more than the " +
+                         std::to_string(kMaxJointFrames) +
+                         " joint-frames one file may hold (docs/DATA.md); split the take");
+  }
+}
+
 namespace {
 
 std::string lower(std::string s) {

@@ -14,7 +14,7 @@ namespace ego4o::mocap {
 
 enum class Format { kAsfAmc, kBvh, kExpmapCsv };
 
-// A parsed source skeleton and its motion, in the source's own joints (docs/DATA-importers.md).
+// A parsed source skeleton and its motion, in the source's own joints (docs/DATA.md).
 // Every format is brought to one convention, that of BVH: joint j sits at p_world_m(t, j) and
 //   p(t, j) = p(t, parent) + R_world_joint(t, parent) * local_offset(t, j),
 // where local_offset is rest_offset_m[j] unless the joint has position channels; at the rest pose (all motion
@@ -57,6 +57,15 @@ class ParseError : public std::runtime_error {
 constexpr double kMinFileFps = 1.0;
 constexpr double kMaxFileFps = 1000.0;
 
+// What one file may hold (docs/DATA.md "Limits"). Joints without channels or dofs cost a file no bytes per
+// frame, and each joint-frame costs 96 B of positions and rotations, so a 100 kB file could ask for gigabytes.
+// The largest skeleton in ../shared/data has 57 joints and the largest file 208,080 joint-frames (CMU 135_02);
+// the frame cap (about 1.9 GB) is 96x that, 46 min of a 60-joint skeleton at 120 Hz.
+constexpr int kMaxJoints = 1000;
+constexpr long kMaxJointFrames = 20'000'000;
+// Throws ParseError(file, line) when joints or frames x joints exceed the caps above.
+void check_import_size(const std::string& file, int line, long frames, int joints);
+
 // Loads any supported motion file, choosing the parser by extension and content: .amc (its .asf found
 // beside it or in an asf/ folder above), .bvh, and .txt/.csv rows of 3 + 3*38 comma-separated numbers.
 // Frame rate: BVH from Frame Time, AMC from descriptions.tsv, exp-map 120 Hz; a descriptions.tsv entry wins
@@ -76,7 +85,7 @@ SourceMotion load_expmap_csv(const std::string& path, const std::string& skeleto
 // else the only .asf in the AMC's folder. nullopt if none.
 std::optional<std::string> find_asf_for(const std::string& amc_path);
 
-// BVH unit rule (docs/DATA-importers.md): the longest root-to-leaf chain of rest offsets, in file units, is
+// BVH unit rule (docs/DATA.md): the longest root-to-leaf chain of rest offsets, in file units, is
 // compared with a human's (about 1.2 m: pelvis to fingertip, or floor root to head); the candidate unit
 // (m, cm, mm, inch, Acclaim unit 0.0254/0.45 m) that makes it closest in log scale wins.
 struct UnitGuess {

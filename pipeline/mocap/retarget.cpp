@@ -22,7 +22,9 @@ int resolve(const SourceMotion& s, std::string_view name) { return name == "#roo
 bool fits(const SourceMotion& s, const maps::JointMap& m) {
   for (const auto& j : m.joints) {
     if (resolve(s, j.a) < 0) return false;
-    if (!j.b.empty() && resolve(s, j.b) < 0) return false;
+    // The interpolated point needs b to be a child of a (retarget() relies on it): a file that moved a bone
+    // elsewhere is a skeleton this map does not fit, not a programming error.
+    if (!j.b.empty() && (resolve(s, j.b) < 0 || s.parents[resolve(s, j.b)] != resolve(s, j.a))) return false;
     if (!j.driver.empty() && resolve(s, j.driver) < 0) return false;
     if (!j.twist_from.empty() && resolve(s, j.twist_from) < 0) return false;
   }
@@ -161,7 +163,7 @@ core::SmplMotion retarget(const SourceMotion& src, RetargetInfo* info) {
     G_ref[k] = A * driver_rot(ref_R.data(), k) * A.transpose();
   }
 
-  // B_k: the SMPL bone rotation the reference pose has (docs/DATA-importers.md "Rotations"). The reference is a
+  // B_k: the SMPL bone rotation the reference pose has (docs/DATA.md "Rotations"). The reference is a
   // standing pose, so it is compared with the SMPL T-pose turned to the subject's heading H (from the hips):
   // a joint with one child gets the smallest swing, in that heading frame, that turns the SMPL rest direction
   // of its bone onto the reference one; pelvis and spine3 the smallest swing of their left-right axis (hips,

@@ -10,7 +10,7 @@ namespace ego4o::mocap {
 
 // What retarget() decided, for logs and the dataset manifest.
 struct RetargetInfo {
-  std::string joint_map;   // e.g. "cmu-asf", "cmu-bvh-daz" (docs/DATA-importers.md lists them)
+  std::string joint_map;   // e.g. "cmu-asf", "cmu-bvh-daz" (docs/DATA.md lists them)
   std::string reference;   // "rest" (the zero-motion pose stands) or "frame N" (the most neutral frame; output index)
   int dropped_frames = 0;  // leading frames left out (the T-pose frame 0 the Daz conversion adds)
   double floor_y_m = 0.0;  // subtracted from every y: the lowest ankle/foot joint over the clip
@@ -21,7 +21,7 @@ struct RetargetInfo {
 // identity for every joint when the subject stands in the SMPL T-pose (conventions.md), built as
 //   R_world_bone(t, j) = A * R_src(t, driver(j)) * A^T * Q_j,
 // with A the source-to-ours axis change and Q_j fixed from the reference pose so that R_world_bone(j) maps
-// each SMPL rest bone direction of j onto the source's (docs/DATA-importers.md, "Rotations").
+// each SMPL rest bone direction of j onto the source's (docs/DATA.md, "Rotations").
 // Throws std::runtime_error when no joint map fits the source's joint names.
 core::SmplMotion retarget(const SourceMotion& src, RetargetInfo* info = nullptr);
 

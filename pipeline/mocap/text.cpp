@@ -76,7 +76,11 @@ size_t split_char(std::string_view s, char sep, std::vector<std::string_view>& o
 }
 
 bool parse_double(std::string_view tok, double& out) {
-  if (!tok.empty() && tok.front() == '+') tok.remove_prefix(1);
+  // from_chars takes no '+', so it is stripped; a sign after it ("+-1") is not a number.
+  if (!tok.empty() && tok.front() == '+') {
+    tok.remove_prefix(1);
+    if (!tok.empty() && (tok.front() == '-' || tok.front() == '+')) return false;
+  }
   if (tok.empty()) return false;
   const char* first = tok.data();
   const char* last = first + tok.size();
@@ -85,7 +89,10 @@ bool parse_double(std::string_view tok, double& out) {
 }
 
 bool parse_int(std::string_view tok, long& out) {
-  if (!tok.empty() && tok.front() == '+') tok.remove_prefix(1);
+  if (!tok.empty() && tok.front() == '+') {
+    tok.remove_prefix(1);
+    if (!tok.empty() && (tok.front() == '-' || tok.front() == '+')) return false;
+  }
   if (tok.empty()) return false;
   auto [ptr, ec] = std::from_chars(tok.data(), tok.data() + tok.size(), out);
   return ec == std::errc() && ptr == tok.data() + tok.size();
