@@ -15,7 +15,8 @@ model:
                            # with the shipped model, docs/RESULTS.md) | argmax (the paper)
 
 stream:
-  model_rate_hz: 30        # every sensor is resampled to this rate on one clock (a whole number)
+  model_rate_hz: 30        # every sensor is resampled to this rate on one clock (a whole number); a capture
+                           # model must have been trained at it (models/default: 30; checked at load)
   window_tokens: 37        # sliding window in 4-frame token steps (37 = 148 frames = 4.93 s)
   stale_after_s: 0.5       # a sensor silent for longer is masked out until it returns
   ring_capacity: 1024      # samples kept per sensor ring buffer (drop-oldest when full, counted)

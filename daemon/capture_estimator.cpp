@@ -5,6 +5,9 @@
 
 #include <cmath>
 
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
 #include "pipeline/capture/capture_model.h"
 #include "pipeline/model/recover.h"
 
@@ -86,6 +89,17 @@ CaptureEstimator::CaptureEstimator(std::shared_ptr<capture::CaptureModel> model,
                              capture::to_string(model_->kind));
   }
   decoding_ = capture::parse_code_decoding(spec_.decoding);
+  // Velocities, the window's length in seconds and the decoder's time scale are all per frame: a model
+  // streamed at another rate than it was trained at runs, and is wrong everywhere.
+  const auto& training = model_->info.is_object() ? model_->info.value("training", nlohmann::json{}) : nlohmann::json{};
+  if (training.is_object() && training.contains("fps") && training["fps"].is_number()) {
+    const double fps = training["fps"].get<double>();
+    if (std::abs(fps - spec_.frame_rate_hz) > 1e-6) {
+      throw std::runtime_error("stream.model_rate_hz " + std::to_string(spec_.frame_rate_hz) + ": the model in " +
+                               spec_.model_dir + " was trained at " + fmt::format("{:g}", fps) +
+                               " fps; stream it at that rate");
+    }
+  }
   if (spec_.window_tokens > model_->encoder_config.max_token_steps) {
     throw std::runtime_error("stream.window_tokens " + std::to_string(spec_.window_tokens) + ": the model in " +
                              spec_.model_dir + " takes at most " +
@@ -98,6 +112,7 @@ CaptureEstimator::~CaptureEstimator() = default;
 void CaptureEstimator::reset() {
   steps_.clear();
   history_.clear();
+  anchor_ = {};
 }
 
 void CaptureEstimator::warm_up() {
@@ -108,14 +123,23 @@ void CaptureEstimator::warm_up() {
 
 std::vector<stream::PoseFrame> CaptureEstimator::push_step(const stream::TokenStep& step) {
   torch::InferenceMode guard;
-  if (!steps_.empty() && step.step != steps_.back().step + 1) reset();
+  if (!steps_.empty() && step.world_epoch != steps_.back().world_epoch) {
+    reset();  // a new calibration: a new world, where the subject faced +Z at the origin again
+  } else if (!steps_.empty() && step.step != steps_.back().step + 1) {
+    // Steps were lost (a full inference queue, a replay with a hole): the window starts over, from where
+    // the body was last seen rather than from the calibration pose, so a client sees a pause, not a jump
+    // back to the origin facing +Z.
+    if (!history_.empty()) anchor_ = history_.rbegin()->second;
+    steps_.clear();
+    history_.clear();
+  }
   steps_.push_back(step);
   while (static_cast<int>(steps_.size()) > spec_.window_tokens) steps_.pop_front();
 
   const int n = static_cast<int>(steps_.size());
   const int frames = n * kFramesPerStep;
   const int64_t f0 = steps_.front().step * kFramesPerStep;
-  FrameState start;
+  FrameState start = anchor_;
   if (auto it = history_.find(f0); it != history_.end()) start = it->second;
   const core::Mat3 R_aligned_world = core::rot_y(-start.facing_yaw_rad);
 

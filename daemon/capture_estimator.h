@@ -22,7 +22,9 @@ namespace ego4o::daemon {
 // first frame points to +Z, root at x = z = 0, conventions.md "Motion features"), run through the encoder
 // (argmax codes) and the frozen decoder, and the newest 4 frames are put back into the world. The facing
 // of the window's first frame comes from this estimator's own earlier output; before any exists,
-// calibration's heading (the subject faced +Z) and the origin are used.
+// calibration's heading (the subject faced +Z) and the origin are used. A new calibration
+// (TokenStep::world_epoch) starts over from those; after lost steps the window starts over from the last
+// frame published (its facing and root), so the body does not jump back to the origin.
 //
 // Incremental (spec.incremental, the default): the encoder sees the whole window, but the decoder only
 // decodes the codes the newest 5 frames depend on (its receptive field, VqvaeConfig::
@@ -59,6 +61,7 @@ class CaptureEstimator final : public stream::PoseEstimator {
   capture::CodeDecoding decoding_{};  // spec.decoding
   std::deque<stream::TokenStep> steps_;
   std::map<int64_t, FrameState> history_;  // by frame index, pruned to the window
+  FrameState anchor_;  // where a window with no history starts: calibration's (default) or the last frame's
 };
 
 std::unique_ptr<stream::PoseEstimator> make_capture_estimator(const stream::EstimatorSpec& spec);

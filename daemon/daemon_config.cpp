@@ -44,6 +44,7 @@ DaemonConfig parse(core::ConfigReader r) {
 
   auto m = r.child("model");
   m.get("dir", c.model.dir);
+  c.model.dir_line = m.line_of("dir");
   m.get("threads", c.model.threads);
   m.check(c.model.threads >= 1 && c.model.threads <= 64, "threads", "must be in [1, 64]");
   m.get("kind", c.model.kind);

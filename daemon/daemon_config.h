@@ -15,7 +15,8 @@ struct DriverEntry {
 };
 
 struct ModelSection {
-  std::string dir = "models/default";
+  std::string dir = "models/default";  // relative to the working directory
+  int dir_line = 0;                    // where `dir` was given (0: the default), for errors about it
   int threads = 1;  // torch intra-op threads: 1 measured faster than 2 on the 2-core machine (docs/PERFORMANCE.md)
   // Which PoseEstimator the daemon runs (daemon/runtime/estimators.h's table): "capture" (the
   // trained model in `dir`, libtorch) or "kinematic" (no model: rest pose, sensor bones follow the IMUs).

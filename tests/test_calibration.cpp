@@ -348,4 +348,12 @@ TEST_CASE("applying a frame honours presence, calibration and the enabled set", 
   // An uncalibrated location is absent even when present in the frame.
   Calibration none;
   CHECK(none.apply(fr).present_mask() == 0);
+  // A spare sensor put on at a calibrated location (another id) has its own mounting and bias: it is
+  // absent until the next calibration, and calibrated_for says so.
+  auto swapped = rig.frame(501, CalibrationConfig::identity_pose(), zero_acc());
+  swapped.sensors[2].sensor_id = 999;
+  CHECK(cal.calibration().apply(swapped).present_mask() == (core::kAllImus & ~(1u << 2)));
+  CHECK(cal.calibration().calibrated(ImuLocation::RW));
+  CHECK_FALSE(cal.calibration().calibrated_for(ImuLocation::RW, 999));
+  CHECK(cal.calibration().calibrated_for(ImuLocation::RW, 102));
 }

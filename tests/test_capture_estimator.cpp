@@ -1,5 +1,6 @@
 // The daemon's libtorch estimator: the decoder's receptive field, tail decoding equal to full decoding, and
-// the incremental estimator giving the naive one's local pose with a continuous root path.
+// the incremental estimator giving the naive one's local pose with a continuous root path, where it starts over after
+// lost steps and a new calibration, and the check of the stream rate against the model's.
 // libtorch first: its glog defines CHECK, and Catch's CHECK must be the one that stays defined.
 #include <torch/torch.h>
 #include <catch2/catch.hpp>
@@ -216,4 +217,85 @@ TEST_CASE("the incremental estimator gives the naive one's local pose and a cont
   // one re-integrates the whole window from its first frame each step.
   CHECK(max_root_jump < 0.5);
   CHECK(max_root_jump < max_root_jump_naive);
+}
+
+namespace {
+
+double max_joint_gap(const std::vector<stream::PoseFrame>& a, const std::vector<stream::PoseFrame>& b,
+                     const core::Mat3& R_a_b = core::Mat3::Identity(), const core::Vec3& t_a_b = core::Vec3::Zero()) {
+  REQUIRE(a.size() == b.size());
+  double gap = 0.0;
+  for (size_t k = 0; k < a.size(); ++k) {
+    CHECK(a[k].frame_index == b[k].frame_index);
+    for (int j = 0; j < core::kBodyJoints; ++j) {
+      gap = std::max(gap, (a[k].p_world_m[j] - (R_a_b * b[k].p_world_m[j] + t_a_b)).norm());
+    }
+  }
+  return gap;
+}
+
+}  // namespace
+
+TEST_CASE("after lost steps the estimator goes on from the last frame's facing and root, not the origin",
+          "[estimator]") {
+  auto m = tiny_capture_model(receptive_config());
+  stream::EstimatorSpec spec;
+  spec.kind = "capture";
+  spec.window_tokens = 8;
+  daemon::CaptureEstimator live(m, spec);
+  std::mt19937 rng(5);
+  std::vector<stream::PoseFrame> last;
+  for (int64_t s = 0; s < 20; ++s) last = live.push_step(token_step(s, rng));
+  const double facing = daemon::facing_yaw(last.back().p_world_m);
+  const core::Vec3 root = last.back().root_m;
+  INFO("last frame before the gap: facing " << facing << " rad, root " << root.transpose());
+  REQUIRE(std::abs(facing) > 1e-3);  // else the test could not tell the anchor from the calibration heading
+  REQUIRE(core::Vec3(root.x(), 0.0, root.z()).norm() > 1e-3);
+
+  // Steps 20..22 are lost. From step 23 on, the window is the same as a fresh estimator's that gets the
+  // steps turned by -facing (the body's frame at the gap): the outputs differ by that turn and the root.
+  daemon::CaptureEstimator fresh(m, spec);
+  const core::Mat3 R_world_body = core::rot_y(facing);
+  const core::Vec3 offset(root.x(), 0.0, root.z());
+  double gap = 0.0;
+  for (int64_t s = 23; s < 40; ++s) {
+    const auto st = token_step(s, rng);
+    auto turned = st;
+    stream::rotate_step(turned.values, R_world_body.transpose());
+    gap = std::max(gap, max_joint_gap(live.push_step(st), fresh.push_step(turned), R_world_body, offset));
+  }
+  CHECK(gap < 1e-4);
+}
+
+TEST_CASE("a new calibration (world epoch) starts the estimator over at the origin facing +Z", "[estimator]") {
+  auto m = tiny_capture_model(receptive_config());
+  stream::EstimatorSpec spec;
+  spec.kind = "capture";
+  spec.window_tokens = 8;
+  daemon::CaptureEstimator live(m, spec);
+  std::mt19937 rng(6);
+  for (int64_t s = 0; s < 20; ++s) (void)live.push_step(token_step(s, rng));  // before calibration
+  // Same steps from 20 on, now stamped as the first calibrated world: as if the stream had begun there.
+  daemon::CaptureEstimator fresh(m, spec);
+  double gap = 0.0;
+  for (int64_t s = 20; s < 35; ++s) {
+    auto st = token_step(s, rng);
+    st.world_epoch = 1;
+    gap = std::max(gap, max_joint_gap(live.push_step(st), fresh.push_step(st)));
+  }
+  CHECK(gap < 1e-6);  // the same computation; a bound, not equality, in case a kernel rounds by batch history
+}
+
+TEST_CASE("a model is refused at a stream rate other than the one it was trained at", "[estimator]") {
+  auto m = tiny_capture_model(test::tiny_vqvae_config());
+  m->info = {{"training", {{"fps", 30.0}}}};
+  stream::EstimatorSpec spec;
+  spec.kind = "capture";
+  spec.window_tokens = 8;
+  spec.model_dir = "models/x";
+  spec.frame_rate_hz = 60;
+  CHECK_THROWS_WITH(daemon::CaptureEstimator(m, spec),
+                    Catch::Contains("stream.model_rate_hz 60: the model in models/x was trained at 30 fps"));
+  spec.frame_rate_hz = 30;
+  CHECK_NOTHROW(daemon::CaptureEstimator(m, spec));
 }

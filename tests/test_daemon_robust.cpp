@@ -323,6 +323,18 @@ TEST_CASE("two drivers claiming one location are refused at startup, naming both
                     Catch::Contains("imu[1]") && Catch::Contains("location H is already read by imu[0] (sim)"));
 }
 
+TEST_CASE("a model directory without model.json is refused at startup, naming model.dir and its line",
+          "[daemon][integration]") {
+  const std::string yaml =
+      "log_level: warn\n"
+      "model:\n  kind: capture\n  dir: no/such/model\n"
+      "publish:\n  pub_endpoint: tcp://127.0.0.1:0\n  control_endpoint: tcp://127.0.0.1:0\n";
+  auto opt = DaemonThread::options(yaml);
+  CHECK_THROWS_WITH(runtime::Runtime(std::move(opt)),
+                    Catch::Contains("<test>:4: key 'model.dir' names 'no/such/model', which holds no model.json") &&
+                        Catch::Contains("working directory"));
+}
+
 TEST_CASE("a bad driver option is refused at startup, naming the entry's key in the daemon config",
           "[daemon][integration]") {
   const std::string yaml = test::daemon_yaml("",

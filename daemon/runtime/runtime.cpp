@@ -83,6 +83,14 @@ Runtime::Runtime(RuntimeOptions opt)
                        opt_.config.stream.deterministic ? stream::Overflow::kBlock : stream::Overflow::kDropOldest),
       commands_(16, stream::Overflow::kDropNewest) {
   // The estimator first: a missing model is the likeliest error, and its warm-up the slowest step.
+  if (cfg_.model.kind == "capture") {
+    std::error_code ec;
+    if (!std::filesystem::is_regular_file(std::filesystem::path(cfg_.model.dir) / "model.json", ec)) {
+      throw core::ConfigError(cfg_.source_file, cfg_.model.dir_line, "model.dir",
+                              "names '" + cfg_.model.dir + "', which holds no model.json (a relative path starts " +
+                                  "at the working directory, " + std::filesystem::current_path(ec).string() + ")");
+    }
+  }
   estimator_ = opt_.estimators.make(estimator_spec(cfg_));
   estimator_->warm_up();
   spdlog::info("estimator: {} ({})", estimator_->name(), cfg_.model.kind == "capture" ? cfg_.model.dir : "no model");
@@ -100,6 +108,10 @@ Runtime::Runtime(RuntimeOptions opt)
   }
   for (auto& s : opt_.extra_sources) imu_sources_.push_back(std::move(s));
   opt_.extra_sources.clear();
+  if (imu_sources_.empty()) {
+    spdlog::warn("{}: no IMU source configured (imu: []); the poses will carry no sensor input (docs/DRIVERS.md)",
+                 cfg_.source_file);
+  }
   live_clock_ = opt_.live_clock;
   for (const auto& s : imu_sources_) {
     if (live_clock_ && !s->live_stamps()) {
@@ -489,11 +501,23 @@ void Runtime::process_frame(const stream::ResampledFrame& f) {
       event(v1::EVENT_KIND_SENSOR_LOST, f.t_ns,
             fmt::format("{} absent (no sample for more than {} s)", loc_code(i), cfg_.stream.stale_after_s), loc);
     }
+    // A spare put on in a calibrated sensor's place: its mounting and bias are unknown, so the calibration
+    // leaves it out (Calibration::calibrated_for). Said once per sensor.
+    const auto& cal = calibrator_.calibration();
+    const uint32_t id = f.sensors[i].sensor_id;
+    if (now && cal.calibrated(loc) && !cal.calibrated_for(loc, id) && swap_reported_[i] != id) {
+      swap_reported_[i] = id;
+      event(v1::EVENT_KIND_ERROR, f.t_ns,
+            fmt::format("{}: sensor {} is not the calibrated sensor {}; it is left out until the next calibration",
+                        loc_code(i), id, cal.sensor(loc).sensor_id),
+            loc);
+    }
   }
   last_present_ = present;
 
   const auto ev = calibrator_.feed(f);
   if (ev.outcome == stream::Calibrator::Outcome::kCalibrated) {
+    ++world_epoch_;
     event(v1::EVENT_KIND_CALIBRATION_DONE, f.t_ns, ev.message);
   } else if (ev.outcome == stream::Calibrator::Outcome::kFailed) {
     event(v1::EVENT_KIND_CALIBRATION_FAILED, f.t_ns, ev.message);
@@ -504,6 +528,7 @@ void Runtime::process_frame(const stream::ResampledFrame& f) {
   if (cfg_.publish.publish_imu) publisher_->push(to_imu_message(f, cf));
   if (auto step = tokenizer_.push(cf)) {
     ++work_.steps;
+    step->world_epoch = world_epoch_;
     inference_queue_.push(std::move(*step));  // live: drop-oldest (counted); deterministic: waits
   }
 }
@@ -594,7 +619,7 @@ void Runtime::update_board() {
     auto& sb = work_.sensors[i];
     sb.late = rs.sensors[i].late;
     sb.present = last_present_ & (1u << i);
-    sb.calibrated = calibrator_.calibration().calibrated(static_cast<core::ImuLocation>(i));
+    sb.calibrated = calibrator_.calibration().calibrated_for(static_cast<core::ImuLocation>(i), sb.sensor_id);
     work_.late += sb.late;
   }
   if (calibrator_.pending()) {
@@ -749,8 +774,9 @@ v1::Status Runtime::build_status(bool close_period) {
     s->set_ring_drops(ing.imu[i].dropped);
     s->set_seq_gaps(sb.seq_gaps);
     s->set_late(sb.late);
-    s->set_last_sample_age_ms(sb.seen ? static_cast<float>(static_cast<double>(age_ref - sb.last_host_t_ns) * 1e-6)
-                                      : -1.0f);
+    // A sample stamped after age_ref was read (another thread) is 0 ms old, not negative: -1 means "none yet".
+    s->set_last_sample_age_ms(
+        sb.seen ? static_cast<float>(std::max(0.0, static_cast<double>(age_ref - sb.last_host_t_ns) * 1e-6)) : -1.0f);
   }
   st.set_active_sensors(b.active);
   st.set_enabled_sensors(b.enabled);

@@ -176,6 +176,8 @@ class Runtime final : private ControlHandler {
   std::vector<stream::ResampledFrame> frames_;
   ArrivalOrder arrival_;  // deterministic merge order
   core::ImuMask last_present_ = 0;
+  uint32_t world_epoch_ = 0;  // calibrations so far (TokenStep::world_epoch)
+  std::array<std::optional<uint32_t>, core::kNumImuLocations> swap_reported_{};  // last uncalibrated id announced
   std::array<std::optional<uint64_t>, core::kNumImuLocations> last_seq_{};
   Board work_;                          // the pipeline's own copy, published to board_
   std::shared_ptr<Recorder> recorder_;  // swapped under recorder_mu_ (status reads it)

@@ -51,9 +51,10 @@ class ConfigReader {
   }
   const std::string& file() const { return file_; }
   const YAML::Node& node() const { return node_; }
+  // The line of `key` (of this mapping when the key is absent): for errors found after loading.
+  int line_of(const std::string& key) const;
 
  private:
-  int line_of(const std::string& key) const;
   std::string full_key(const std::string& key) const { return path_.empty() ? key : path_ + "." + key; }
 
   YAML::Node node_;

@@ -186,12 +186,12 @@ Calibration::Result Calibration::solve(const std::array<StillMean, core::kNumImu
   return res;
 }
 
-CalibratedImu Calibration::apply_values(int loc, bool present, const std::optional<Quat>& q, const Vec3& acc,
-                                        bool includes_gravity) const {
+CalibratedImu Calibration::apply_values(int loc, bool present, uint32_t sensor_id, const std::optional<Quat>& q,
+                                        const Vec3& acc, bool includes_gravity) const {
   CalibratedImu out;
   if (loc < 0 || loc >= core::kNumImuLocations) return out;
   const SensorState& s = sensors_[loc];
-  if (!present || !s.calibrated || !q) return out;
+  if (!present || !s.calibrated || s.sensor_id != sensor_id || !q) return out;
   const Mat3 R_MS = s.R_model_device * core::quat_to_matrix(q->normalized());
   out.present = true;
   out.R_world_bone = R_MS * s.R_sensor_bone;
@@ -204,11 +204,13 @@ CalibratedImu Calibration::apply_values(int loc, bool present, const std::option
 }
 
 CalibratedImu Calibration::apply(core::ImuLocation loc, const SensorFrame& raw) const {
-  return apply_values(core::index_of(loc), raw.present, raw.q_world_sensor, raw.acc_mps2, raw.acc_includes_gravity);
+  return apply_values(core::index_of(loc), raw.present, raw.sensor_id, raw.q_world_sensor, raw.acc_mps2,
+                      raw.acc_includes_gravity);
 }
 
 CalibratedImu Calibration::apply(const ImuSample& raw) const {
-  return apply_values(core::index_of(raw.location), true, raw.q_world_sensor, raw.acc_mps2, raw.acc_includes_gravity);
+  return apply_values(core::index_of(raw.location), true, raw.sensor_id, raw.q_world_sensor, raw.acc_mps2,
+                      raw.acc_includes_gravity);
 }
 
 CalibratedFrame Calibration::apply(const ResampledFrame& raw, core::ImuMask enabled) const {

@@ -107,15 +107,22 @@ class Calibration {
   double heading_rad() const { return heading_rad_; }  // yaw of R_model_device about +Y
   int64_t calibrated_at_ns() const { return t_ns_; }
 
+  // The sensor at `loc` is calibrated, and is the physical sensor that was (a spare put on in its place
+  // has its own mounting and bias: it counts as uncalibrated until the next calibration).
+  bool calibrated_for(core::ImuLocation loc, uint32_t sensor_id) const {
+    const auto& s = sensors_[core::index_of(loc)];
+    return s.calibrated && s.sensor_id == sensor_id;
+  }
+
   // Calibrates one raw (resampled, device-frame) value; not present when the sensor is absent,
-  // uncalibrated or has no orientation.
+  // uncalibrated (calibrated_for) or has no orientation.
   CalibratedImu apply(core::ImuLocation loc, const SensorFrame& raw) const;
   CalibratedImu apply(const ImuSample& raw) const;
   // A whole frame; sensors outside `enabled` (the control API's active set) are absent.
   CalibratedFrame apply(const ResampledFrame& raw, core::ImuMask enabled = core::kAllImus) const;
 
  private:
-  CalibratedImu apply_values(int loc, bool present, const std::optional<Quat>& q, const Vec3& acc,
+  CalibratedImu apply_values(int loc, bool present, uint32_t sensor_id, const std::optional<Quat>& q, const Vec3& acc,
                              bool includes_gravity) const;
 
   std::array<SensorState, core::kNumImuLocations> sensors_{};

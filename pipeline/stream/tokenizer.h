@@ -32,10 +32,14 @@ struct TokenizerConfig {
 
 // One token step: the six slot tokens of frames [4 * step, 4 * step + 3].
 struct TokenStep {
-  int64_t step = 0;                         // = first frame index / 4 (frame grid, so live and replay agree)
-  int64_t t_ns = 0;                         // time of the step's last frame
-  int64_t newest_sample_t_ns = 0;           // newest raw sample behind it (latency accounting)
-  core::ImuMask present = 0;                // bit i: location i (slot i + 1) present in all 4 frames
+  int64_t step = 0;                // = first frame index / 4 (frame grid, so live and replay agree)
+  int64_t t_ns = 0;                // time of the step's last frame
+  int64_t newest_sample_t_ns = 0;  // newest raw sample behind it (latency accounting)
+  core::ImuMask present = 0;       // bit i: location i (slot i + 1) present in all 4 frames
+  // Counts the calibrations before this step (the runtime stamps it). Each calibration defines a new model
+  // world (the subject faces +Z again), so an estimator that carries a heading and root from step to step
+  // starts over when it changes.
+  uint32_t world_epoch = 0;
   std::array<float, kStepValues> values{};  // [6 slots][36]
 
   std::span<const float, kTokenValues> slot(int s) const {
