@@ -22,7 +22,7 @@ target_compile_options(ego4o PRIVATE ${EGO4O_WARNINGS})
 
 # The capture daemon: its runtime library (no libtorch) and the serve/tap/record/replay subcommands.
 add_subdirectory(runtime)
-target_sources(ego4o PRIVATE cmd_serve.cpp cmd_tap.cpp cmd_record.cpp cmd_replay.cpp cmd_bench.cpp)
+target_sources(ego4o PRIVATE cmd_serve.cpp cmd_tap.cpp cmd_record.cpp cmd_replay.cpp cmd_control.cpp cmd_bench.cpp)
 # `ego4o bench` finds configs/model/ from the working directory, else from the source tree.
 set_source_files_properties(cmd_bench.cpp PROPERTIES COMPILE_DEFINITIONS EGO4O_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_link_libraries(ego4o PRIVATE ego4o_runtime)

@@ -15,9 +15,7 @@ namespace {
 struct RecordArgs {
   std::string config;
   std::string out;
-  double for_s = 0.0;
-  std::string pub;
-  std::string control;
+  RunOverrides run;
 };
 
 }  // namespace
@@ -27,20 +25,15 @@ void add_record_command(CLI::App& app, int& rc) {
   auto a = std::make_shared<RecordArgs>();
   cmd->add_option("--config", a->config, "Daemon configuration")->required()->check(CLI::ExistingFile);
   cmd->add_option("--out", a->out, "The recording to write (.e4rec)")->required();
-  cmd->add_option("--for-s", a->for_s,
-                  "Stop after this many seconds (0: until SIGINT/SIGTERM, control shutdown or end of the sources)")
-      ->check(CLI::Range(0.0, 1e7));  // 1e7 s is 115 days; beyond it the ns arithmetic would overflow
-  cmd->add_option("--pub", a->pub, "Override publish.pub_endpoint");
-  cmd->add_option("--control", a->control, "Override publish.control_endpoint");
+  a->run.add_to(*cmd, "Stop after this many seconds (0: until SIGINT/SIGTERM, control shutdown or end of the sources)");
   cmd->callback([a, &rc] {
     runtime::log_to_stderr();
     runtime::RuntimeOptions opt;
     opt.config = load_daemon_config(a->config);
     opt.config.record.path = a->out;  // opened before any source starts: the file covers the whole run
-    if (!a->pub.empty()) opt.config.publish.pub_endpoint = a->pub;
-    if (!a->control.empty()) opt.config.publish.control_endpoint = a->control;
+    a->run.apply(opt.config);
     opt.estimators = daemon_estimators();
-    rc = runtime::run_daemon(std::move(opt), a->for_s > 0 ? std::optional<double>(a->for_s) : std::nullopt);
+    rc = runtime::run_daemon(std::move(opt), a->run.duration_s());
   });
 }
 

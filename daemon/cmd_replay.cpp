@@ -20,24 +20,33 @@ struct ReplayArgs {
   std::string file;
   double speed = 1.0;
   std::string config;
-  double for_s = 0.0;
   bool loop = false;
   bool salvage = false;
   std::string record;
-  std::string pub;
-  std::string control;
+  RunOverrides run;
 };
 
-// The configuration the recording was made with (its first config record), if any.
-std::optional<std::string> recorded_config(const std::string& path, bool salvage) {
+struct Probe {
+  bool any_record = false;
+  std::optional<std::string> config;  // the configuration it was made with (its first config record)
+  std::string stop_reason;            // why the read ended, if it was not clean
+};
+
+// The first records of a recording, read before the replay starts.
+Probe probe(const std::string& path, bool salvage) {
   replay::RecordingReader reader(path, replay::ReaderOptions{salvage});  // throws RecordingError naming the file
-  for (int i = 0; i < 64; ++i) {  // the daemon writes it first; do not scan a whole file
+  Probe p;
+  for (int i = 0; i < 64; ++i) {  // the daemon writes the config first; do not scan a whole file
     auto r = reader.next();
     if (!r) break;
-    if (const auto* t = std::get_if<replay::TextRecord>(&*r); t && t->type == replay::RecordType::kConfig)
-      return t->text;
+    p.any_record = true;
+    if (const auto* t = std::get_if<replay::TextRecord>(&*r); t && t->type == replay::RecordType::kConfig) {
+      p.config = t->text;
+      break;
+    }
   }
-  return std::nullopt;
+  p.stop_reason = reader.report().stop_reason;
+  return p;
 }
 
 }  // namespace
@@ -47,18 +56,15 @@ void add_replay_command(CLI::App& app, int& rc) {
   auto a = std::make_shared<ReplayArgs>();
   cmd->add_option("file", a->file, "The recording (.e4rec)")->required()->check(CLI::ExistingFile);
   cmd->add_option("--speed", a->speed, "1 real time, 4 four times faster, 0 as fast as possible")
-      ->check(CLI::NonNegativeNumber);
+      ->check(CLI::Range(0.0, 1e6));  // a bound CLI11 prints readably (NonNegativeNumber prints DBL_MAX)
   cmd->add_option("--config", a->config,
                   "Daemon configuration to use instead of the recorded one (its drivers are replaced by the replay)")
       ->check(CLI::ExistingFile);
-  cmd->add_option("--for-s", a->for_s, "Stop after this many seconds (0: at the end of the recording)")
-      ->check(CLI::Range(0.0, 1e7));  // 1e7 s is 115 days; beyond it the ns arithmetic would overflow
   cmd->add_flag("--loop", a->loop, "Start again at the end (until stopped)");
   cmd->add_flag("--salvage", a->salvage,
                 "Skip damaged chunks (and a damaged file header) instead of stopping at the first one");
   cmd->add_option("--record", a->record, "Record the replayed inputs again into this file");
-  cmd->add_option("--pub", a->pub, "Override publish.pub_endpoint");
-  cmd->add_option("--control", a->control, "Override publish.control_endpoint");
+  a->run.add_to(*cmd, "Stop after this many seconds (0: at the end of the recording)");
   cmd->callback([a, &rc] {
     runtime::log_to_stderr();
     std::error_code ec;
@@ -69,13 +75,25 @@ void add_replay_command(CLI::App& app, int& rc) {
       rc = 1;
       return;
     }
+    const Probe first = probe(a->file, a->salvage);
+    if (!first.any_record) {
+      // A header alone, or a first chunk cut short: a replay would publish nothing and end "cleanly".
+      spdlog::error("{}: no intact record to replay ({}){}", a->file,
+                    first.stop_reason.empty() ? "the file ends after its header" : first.stop_reason,
+                    a->salvage ? "" : "; --salvage reads past damaged chunks");
+      rc = 1;
+      return;
+    }
     runtime::RuntimeOptions opt;
     if (!a->config.empty()) {
       opt.config = load_daemon_config(a->config);
-    } else if (auto text = recorded_config(a->file, a->salvage)) {
-      opt.config = parse_daemon_config(*text, a->file + " (recorded config)");
+    } else if (first.config) {
+      opt.config = parse_daemon_config(*first.config, a->file + " (recorded config)");
     } else {
-      spdlog::warn("{} holds no config record; using the defaults", a->file);
+      spdlog::warn(
+          "{} holds no config record (its first chunk is lost?): replaying with the default configuration, whose "
+          "estimator is the model-free kinematic one; give --config for the recorded model",
+          a->file);
       opt.config = parse_daemon_config("{}", "<defaults>");
     }
     DriverEntry e;
@@ -90,10 +108,9 @@ void add_replay_command(CLI::App& app, int& rc) {
     opt.config.camera.clear();               // the replay re-emits the recorded camera metadata itself
     opt.config.stream.deterministic = true;  // frames follow the recorded order only (docs/DAEMON.md)
     opt.config.record.path = a->record;
-    if (!a->pub.empty()) opt.config.publish.pub_endpoint = a->pub;
-    if (!a->control.empty()) opt.config.publish.control_endpoint = a->control;
+    a->run.apply(opt.config);
     opt.estimators = daemon_estimators();
-    rc = runtime::run_daemon(std::move(opt), a->for_s > 0 ? std::optional<double>(a->for_s) : std::nullopt);
+    rc = runtime::run_daemon(std::move(opt), a->run.duration_s());
   });
 }
 

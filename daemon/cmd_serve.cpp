@@ -18,15 +18,26 @@ runtime::EstimatorTable daemon_estimators() {
   return t;
 }
 
+void RunOverrides::add_to(CLI::App& cmd, const std::string& for_s_help) {
+  cmd.add_option("--for-s", for_s, for_s_help)
+      ->check(CLI::Range(0.0, 1e7));  // 1e7 s is 115 days; beyond it the ns arithmetic would overflow
+  cmd.add_option("--pub", pub, "Override publish.pub_endpoint");
+  cmd.add_option("--control", control, "Override publish.control_endpoint");
+  cmd.add_option("--log-level", log_level, "Override log_level")->check(CLI::IsMember(kLogLevels));
+}
+
+void RunOverrides::apply(DaemonConfig& config) const {
+  if (!pub.empty()) config.publish.pub_endpoint = pub;
+  if (!control.empty()) config.publish.control_endpoint = control;
+  if (!log_level.empty()) config.log_level = log_level;
+}
+
 namespace {
 
 struct ServeArgs {
   std::string config;
-  double for_s = 0.0;
   std::string record;
-  std::string pub;
-  std::string control;
-  std::string log_level;
+  RunOverrides run;
 };
 
 }  // namespace
@@ -38,22 +49,16 @@ void add_serve_command(CLI::App& app, int& rc) {
   cmd->add_option("--config", a->config, "Daemon configuration (configs/default.yaml documents every key)")
       ->required()
       ->check(CLI::ExistingFile);
-  cmd->add_option("--for-s", a->for_s, "Stop after this many seconds (0: until SIGINT/SIGTERM or control shutdown)")
-      ->check(CLI::Range(0.0, 1e7));  // 1e7 s is 115 days; beyond it the ns arithmetic would overflow
   cmd->add_option("--record", a->record, "Record every raw input from the start into this file (record.path)");
-  cmd->add_option("--pub", a->pub, "Override publish.pub_endpoint");
-  cmd->add_option("--control", a->control, "Override publish.control_endpoint");
-  cmd->add_option("--log-level", a->log_level, "Override log_level")->check(CLI::IsMember(kLogLevels));
+  a->run.add_to(*cmd, "Stop after this many seconds (0: until SIGINT/SIGTERM or control shutdown)");
   cmd->callback([a, &rc] {
     runtime::log_to_stderr();
     runtime::RuntimeOptions opt;
     opt.config = load_daemon_config(a->config);
     if (!a->record.empty()) opt.config.record.path = a->record;
-    if (!a->pub.empty()) opt.config.publish.pub_endpoint = a->pub;
-    if (!a->control.empty()) opt.config.publish.control_endpoint = a->control;
-    if (!a->log_level.empty()) opt.config.log_level = a->log_level;
+    a->run.apply(opt.config);
     opt.estimators = daemon_estimators();
-    rc = runtime::run_daemon(std::move(opt), a->for_s > 0 ? std::optional<double>(a->for_s) : std::nullopt);
+    rc = runtime::run_daemon(std::move(opt), a->run.duration_s());
   });
 }
 

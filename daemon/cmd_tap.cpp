@@ -44,7 +44,13 @@ int run_tap(const TapArgs& a) {
   sub.set(zmq::sockopt::rcvhwm, a.rcvhwm);
   std::vector<std::string> topics = a.topics.empty() ? std::vector<std::string>{"pose"} : a.topics;
   for (const auto& t : topics) sub.set(zmq::sockopt::subscribe, t);
-  sub.connect(a.endpoint);
+  try {
+    sub.connect(a.endpoint);
+  } catch (const zmq::error_t& e) {  // ZeroMQ says only "Invalid argument"
+    std::cerr << fmt::format("{}: --endpoint {}: {} (expected tcp://HOST:PORT, ipc://PATH or inproc://NAME)\n", "tap",
+                             a.endpoint, e.what());
+    return 1;
+  }
 
   std::map<std::string, uint64_t> next_seq;  // per topic: gaps mean lost messages (slow join, HWM)
   uint64_t received = 0;
@@ -141,8 +147,10 @@ void add_tap_command(CLI::App& app, int& rc) {
   cmd->add_flag("--json", a->json, "One JSON object per line (proto field names, plus \"topic\")");
   cmd->add_option("--timeout-s", a->timeout_s,
                   "Give up after this long without a message (exit 3 if --count was not reached)")
-      ->check(CLI::NonNegativeNumber);
-  cmd->add_option("--rcvhwm", a->rcvhwm, "Receive high-water mark (messages)")->capture_default_str();
+      ->check(CLI::Range(0.0, 1e7));
+  cmd->add_option("--rcvhwm", a->rcvhwm, "Receive high-water mark (messages; 0: no limit)")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 100'000'000));
   cmd->callback([a, &rc] { rc = run_tap(*a); });
 }
 

@@ -54,8 +54,12 @@ int run_train_vqvae(const TrainArgs& a) {
   opt.stop_at_step = a.stop_at_step;
   opt.init = init ? &*init : nullptr;
   const auto r = model::train_vqvae(cfg, train, val, mean, std, opt);
-  std::cout << (r.finished ? "finished" : "stopped") << " at step " << r.step << " (" << r.steps_per_s
-            << " steps/s); val recon MSE " << r.val.recon_mse << ", MPJPE " << r.val.mpjpe_mm << " mm\n";
+  std::cout << (r.finished ? "finished" : "stopped") << " at step " << r.step << " (" << r.steps_per_s << " steps/s); ";
+  if (r.val.windows > 0) {
+    std::cout << "val recon MSE " << r.val.recon_mse << ", MPJPE " << r.val.mpjpe_mm << " mm\n";
+  } else {  // stopped before the first validation, or no validation windows: no number is better than a 0
+    std::cout << "not validated\n";
+  }
   return 0;
 }
 
@@ -86,8 +90,12 @@ int run_train_capture(const TrainArgs& a, bool baseline) {
     r = capture::train_encoder(cfg, vq, d, opt);
   }
   std::cout << (r.finished ? "finished" : "stopped") << " at step " << r.step << "/" << r.total_steps << " ("
-            << r.steps_per_s << " steps/s); val MPJPE " << r.val.mpjpe_mm << " mm over " << r.val.windows
-            << " windows\n";
+            << r.steps_per_s << " steps/s); ";
+  if (r.val.windows > 0) {
+    std::cout << "val MPJPE " << r.val.mpjpe_mm << " mm over " << r.val.windows << " windows\n";
+  } else {
+    std::cout << "not validated\n";
+  }
   return 0;
 }
 

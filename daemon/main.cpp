@@ -3,14 +3,43 @@
 
 #include <CLI/CLI.hpp>
 #include <exception>
+#include <iostream>
+#include <optional>
+#include <string>
 
 #include "daemon/commands.h"
 #include "daemon/version.h"
+
+namespace {
+
+// CLI11 answers a mistyped command ("ego4o sreve", "ego4o dataset biuld") with "A subcommand is required":
+// name the word it did not know instead.
+std::optional<std::string> unknown_command(CLI::App& app, int argc, char** argv) {
+  CLI::App* level = &app;
+  std::string path = "ego4o";
+  for (int i = 1; i < argc; ++i) {
+    const std::string word = argv[i];
+    if (word.empty() || word.front() == '-') return std::nullopt;
+    const auto subs = level->get_subcommands([](CLI::App*) { return true; });
+    if (subs.empty()) return std::nullopt;  // a positional argument of a command
+    CLI::App* next = nullptr;
+    for (CLI::App* s : subs) {
+      if (s->check_name(word)) next = s;
+    }
+    if (!next) return "unknown command '" + word + "' (" + path + " --help lists them)";
+    level = next;
+    path += " " + word;
+  }
+  return std::nullopt;
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"ego4o: live full-body motion capture from sparse wearable IMUs"};
   app.set_version_flag("--version", std::string("ego4o ") + ego4o::kVersion);
   app.require_subcommand(1);
+  app.option_defaults()->always_capture_default();  // --help shows every default (inherited by subcommands)
   int rc = 0;
   ego4o::daemon::add_doctor_command(app, rc);
   ego4o::daemon::add_dataset_command(app, rc);
@@ -20,11 +49,18 @@ int main(int argc, char** argv) {
   ego4o::daemon::add_tap_command(app, rc);
   ego4o::daemon::add_record_command(app, rc);
   ego4o::daemon::add_replay_command(app, rc);
+  ego4o::daemon::add_control_command(app, rc);
   ego4o::daemon::add_bench_command(app, rc);
+  if (const auto unknown = unknown_command(app, argc, argv)) {
+    std::cerr << "ego4o: " << *unknown << "\n";
+    return 2;
+  }
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    // --help and --version exit 0; every usage error exits 2 (CLI11's own codes, 105-109, mean nothing to a
+    // shell script), after CLI11's message.
+    return app.exit(e) == 0 ? 0 : 2;
   } catch (const std::exception& e) {
     spdlog::error("{}", e.what());
     return 1;

@@ -45,6 +45,11 @@ TEST_CASE("config errors name file, line and key", "[config]") {
                     Catch::Contains("publish.pub_endpont") && Catch::Contains("not a known setting"));
   // A driver entry without a driver name.
   CHECK_THROWS_WITH(daemon::parse_daemon_config("imu:\n  - options: {}\n"), Catch::Contains("imu[0].driver"));
+  // A key given twice: yaml-cpp would keep the first and ignore the edit below it.
+  CHECK_THROWS_WITH(daemon::parse_daemon_config("publish:\n  status_period_s: 1.0\n  status_period_s: 0.2\n", "d.yaml"),
+                    Catch::Contains("d.yaml:3: key 'publish.status_period_s' is given twice (first at line 2)"));
+  CHECK_THROWS_WITH(daemon::parse_daemon_config("imu:\n  - driver: sim\n    driver: replay\n", "d.yaml"),
+                    Catch::Contains("d.yaml:3: key 'imu[0].driver' is given twice"));
   // Not YAML at all.
   CHECK_THROWS_WITH(daemon::parse_daemon_config("a: [1, 2\n", "broken.yaml"), Catch::Contains("broken.yaml"));
   CHECK_THROWS_WITH(daemon::load_daemon_config("/nonexistent/ego4o.yaml"), Catch::Contains("/nonexistent/ego4o.yaml"));

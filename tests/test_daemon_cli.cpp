@@ -4,8 +4,10 @@
 
 #include <nlohmann/json.hpp>
 
+#include <fstream>
 #include <iostream>
 #include <sstream>
+#include <tuple>
 
 #include "drivers/replay/recording.h"
 #include "tests/test_daemon_support.h"
@@ -122,6 +124,56 @@ TEST_CASE("serve stops with exit code 0 on SIGINT and on the control shutdown", 
   }
 }
 
+TEST_CASE("ego4o control sends one command and prints the reply; usage errors exit 2", "[daemon][integration][cli]") {
+  const auto dir = test::daemon_temp_dir("daemon_cli_control");
+  const auto ep = test::free_endpoints();
+  Child serve({kExe, "serve", "--config", "configs/test-serve.yaml", "--pub", ep.pub, "--control", ep.ctl},
+              (dir / "serve.out").string(), (dir / "serve.err").string());
+  int n = 0;
+  const auto control = [&](std::vector<std::string> args, double timeout_s = 20.0) {
+    args.insert(args.begin(), {kExe, "control", "--endpoint", ep.ctl});
+    const std::string base = (dir / ("c" + std::to_string(n++))).string();
+    Child c(args, base + ".out", base + ".err");
+    const auto rc = c.wait(timeout_s);
+    REQUIRE(rc);
+    return std::tuple<int, std::string, std::string>(*rc, test::read_text(base + ".out"),
+                                                     test::read_text(base + ".err"));
+  };
+  auto [rc, out, err] = control({"status"});
+  for (int i = 0; i < 20 && rc == 3; ++i) std::tie(rc, out, err) = control({"--timeout-s", "0.5", "status"});
+  REQUIRE(rc == 0);  // up
+  CHECK_THAT(out, Catch::StartsWith("ok\n") && Catch::Contains("status seq="));
+  std::tie(rc, out, err) = control({"describe", "a person walks in a circle"});
+  CHECK(rc == 0);
+  std::tie(rc, out, err) = control({"--json", "status"});
+  CHECK(rc == 0);
+  CHECK(nlohmann::json::parse(out)["status"]["description"] == "a person walks in a circle");
+  std::tie(rc, out, err) = control({"sensors", "LW+RW"});
+  CHECK(rc == 0);
+  CHECK_THAT(out, Catch::Contains("enabled=LW,RW"));
+  std::tie(rc, out, err) = control({"stop-recording"});  // none is running: the daemon refuses, exit 1
+  CHECK(rc == 1);
+  CHECK_THAT(out, Catch::StartsWith("refused: "));
+  std::tie(rc, out, err) = control({"sensors", "LW,XX"});  // usage error: not sent
+  CHECK(rc == 2);
+  CHECK_THAT(err + out, Catch::Contains("'XX' is not a location"));
+  std::tie(rc, out, err) = control({"shutdown"});
+  CHECK(rc == 0);
+  REQUIRE(serve.wait(10.0) == std::optional<int>(0));
+  // Nobody there any more: no reply, exit 3.
+  std::tie(rc, out, err) = control({"--timeout-s", "0.5", "status"});
+  CHECK(rc == 3);
+  CHECK_THAT(err, Catch::Contains("no reply from " + ep.ctl));
+
+  // A mistyped command is named, not "A subcommand is required"; usage errors exit 2.
+  Child typo({kExe, "sreve"}, (dir / "typo.out").string(), (dir / "typo.err").string());
+  REQUIRE(typo.wait(10.0) == std::optional<int>(2));
+  CHECK_THAT(test::read_text(dir / "typo.err"), Catch::Contains("unknown command 'sreve'"));
+  Child typo2({kExe, "dataset", "biuld"}, (dir / "typo2.out").string(), (dir / "typo2.err").string());
+  REQUIRE(typo2.wait(10.0) == std::optional<int>(2));
+  CHECK_THAT(test::read_text(dir / "typo2.err"), Catch::Contains("unknown command 'biuld' (ego4o dataset --help"));
+}
+
 TEST_CASE("startup errors exit 1 and name the key or the endpoint", "[daemon][integration][cli]") {
   const auto dir = test::daemon_temp_dir("daemon_cli_errors");
   {
@@ -209,6 +261,17 @@ TEST_CASE("record then replay through the executable publish the same poses", "[
             live[i]["active_sensors"] != again[i]["active_sensors"];
   }
   CHECK(diff == 0);
+
+  // The same file cut after its 32-byte header holds nothing to replay: an error, not a clean empty run.
+  const std::string bytes = test::read_text(rec);
+  const std::string cut = (dir / "header-only.e4rec").string();
+  std::ofstream(cut, std::ios::binary) << bytes.substr(0, 32);
+  Child empty({kExe, "replay", cut, "--speed", "0", "--pub", ep.pub, "--control", ep.ctl}, (dir / "empty.out").string(),
+              (dir / "empty.err").string());
+  const auto erc = empty.wait(30.0);
+  REQUIRE(erc);
+  CHECK(*erc == 1);
+  CHECK_THAT(test::read_text(dir / "empty.err"), Catch::Contains("header-only.e4rec: no intact record to replay"));
 }
 
 TEST_CASE("a recording daemon killed with SIGKILL leaves a readable file that replays", "[daemon][integration][cli]") {

@@ -222,6 +222,8 @@ TEST_CASE("a capture model evaluates through the same path, argmax, sampled or e
   const auto a = evaluate_capture(m, ds.val, 30.0, opt);
   CHECK(a.setups.size() == 2);
   CHECK(a.model.find("encoder") == 0);
+  CHECK(a.model.find("(argmax codes)") != std::string::npos);  // the default is named too
+  CHECK(a.to_json()["decoding"] == "argmax");
   CHECK(std::isfinite(a.setups[0].mpjpe_mm));
   CHECK(a.setups[0].mpjpe_mm > 0);
   const auto again = evaluate_capture(m, ds.val, 30.0, opt);
@@ -233,6 +235,7 @@ TEST_CASE("a capture model evaluates through the same path, argmax, sampled or e
   opt.decoding = CodeDecoding::kExpected;
   const auto e = evaluate_capture(m, ds.val, 30.0, opt);
   CHECK(e.model.find("(expected codes)") != std::string::npos);
+  CHECK(e.to_json()["decoding"] == "expected");
   CHECK(std::isfinite(e.setups[0].mpjpe_mm));
   CHECK(e.setups[0].mpjpe_mm != a.setups[0].mpjpe_mm);  // a mixture of codes, not the argmax one
   CHECK(parse_code_decoding("expected") == CodeDecoding::kExpected);

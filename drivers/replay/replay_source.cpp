@@ -117,18 +117,21 @@ void ReplaySource::run(std::stop_token stop, SampleSink& sink) {
     passes_.fetch_add(1, std::memory_order_acq_rel);
     if (!rep.clean_end || !rep.stop_reason.empty()) {
       // A crash-truncated file is normal (docs/RECORDING.md), damage is not: either way, say what was left out,
-      // then go on.
-      const std::string what = "replay: " + cfg_.path + ": " + std::to_string(rep.chunks) + " chunk(s), " +
+      // then go on. The runtime prefixes an event's text with its source ("replay: ..."), so the text does not.
+      const std::string what = cfg_.path + ": " + std::to_string(rep.chunks) + " chunk(s), " +
                                std::to_string(rep.records) + " record(s) replayed; " +
                                std::to_string(rep.bytes_discarded) + " byte(s) in " +
-                               std::to_string(rep.chunks_discarded) + " chunk(s) discarded (" + rep.stop_reason + ")";
-      spdlog::warn("{}", what);
+                               std::to_string(rep.chunks_discarded) + " chunk(s) discarded (" + rep.stop_reason + ")" +
+                               (cfg_.skip_corrupt_chunks || rep.chunks_discarded <= 1
+                                    ? ""
+                                    : "; intact chunks after the damage are left out, --salvage reads them");
+      spdlog::warn("replay: {}", what);
       DriverEvent ev{DriverEventType::kError, name(), {}, {}, 0, last_t_ns_, 0, damage_kind(rep), what};
       sink.push_event(ev);
     }
     if (!cfg_.loop || rep.records == 0) break;
   }
-  DriverEvent ev{DriverEventType::kEndOfStream, name(), {}, {}, 0, last_t_ns_, 0, "", "replay: end of " + cfg_.path};
+  DriverEvent ev{DriverEventType::kEndOfStream, name(), {}, {}, 0, last_t_ns_, 0, "", cfg_.path};
   sink.push_event(ev);
   finished_.store(true, std::memory_order_release);
 }

@@ -134,6 +134,7 @@ json CaptureReport::to_json() const {
       {"model", model},     {"noisy", noisy},          {"fps", fps}, {"windows_per_setup", windows}, {"frames", frames},
       {"seconds", seconds}, {"setups", json::object()}};
   // The layout: {"setups": {"H": {...}, ..., "all": {...}}, "mean": {...}} (mean over the 24).
+  if (!decoding.empty()) j["decoding"] = decoding;
   for (const auto& s : setups) j["setups"][s.name] = capture::to_json(s);
   if (mean_paper) j["mean"] = capture::to_json(*mean_paper);
   return j;
@@ -231,10 +232,11 @@ CaptureReport evaluate_capture(CaptureModel& model, const dataset::Split& split,
     name += " " + model.encoder_config.name;
   if (model.kind == CaptureKind::kBaseline && !model.baseline_config.name.empty())
     name += " " + model.baseline_config.name;
-  if (model.kind == CaptureKind::kEncoder && opt.decoding != CodeDecoding::kArgmax) {
-    name += " (" + to_string(opt.decoding) + " codes)";
-  }
-  return evaluate_capture(f, model.mean, model.std, model.frames_multiple(), split, fps, opt, name);
+  // The decoding moves the encoder's numbers by 10-20 mm (docs/RESULTS.md): always say which one.
+  if (model.kind == CaptureKind::kEncoder) name += " (" + to_string(opt.decoding) + " codes)";
+  auto rep = evaluate_capture(f, model.mean, model.std, model.frames_multiple(), split, fps, opt, name);
+  if (model.kind == CaptureKind::kEncoder) rep.decoding = to_string(opt.decoding);
+  return rep;
 }
 
 json ReconReport::to_json() const {

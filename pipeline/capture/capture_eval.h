@@ -55,7 +55,8 @@ struct CaptureEvalOptions {
 };
 
 struct CaptureReport {
-  std::string model;  // kind / description of what was evaluated
+  std::string model;     // kind / description of what was evaluated
+  std::string decoding;  // the encoder's code decoding (argmax | expected | sample); empty for the baseline
   bool noisy = false;
   double fps = 0;
   int64_t windows = 0;  // per setup

@@ -1,6 +1,8 @@
 // YAML configuration reading with file/line/key error reporting.
 #include "pipeline/core/config.h"
 
+#include <map>
+
 namespace ego4o::core {
 
 ConfigError::ConfigError(const std::string& file, int line, const std::string& key, const std::string& what)
@@ -16,9 +18,36 @@ ConfigReader::ConfigReader(YAML::Node node, std::string file, std::string path)
   }
 }
 
+namespace {
+
+// yaml-cpp keeps both entries of a key given twice and node[key] finds the first, so a later edit of the
+// same key would be ignored without a word. Refused instead, at the second one's line.
+void refuse_duplicate_keys(const YAML::Node& n, const std::string& file, const std::string& path) {
+  if (n.IsMap()) {
+    std::map<std::string, int> first_line;
+    for (const auto& kv : n) {
+      const std::string key = kv.first.IsScalar() ? kv.first.Scalar() : std::string();
+      const std::string full = path.empty() ? key : path + "." + key;
+      if (kv.first.IsScalar()) {
+        const int line = kv.first.Mark().line + 1;
+        const auto [it, fresh] = first_line.emplace(key, line);
+        if (!fresh)
+          throw ConfigError(file, line, full, "is given twice (first at line " + std::to_string(it->second) + ")");
+      }
+      refuse_duplicate_keys(kv.second, file, full);
+    }
+  } else if (n.IsSequence()) {
+    for (size_t i = 0; i < n.size(); ++i) refuse_duplicate_keys(n[i], file, path + "[" + std::to_string(i) + "]");
+  }
+}
+
+}  // namespace
+
 ConfigReader ConfigReader::load_file(const std::string& file) {
   try {
-    return ConfigReader(YAML::LoadFile(file), file);
+    YAML::Node root = YAML::LoadFile(file);
+    refuse_duplicate_keys(root, file, "");
+    return ConfigReader(root, file);
   } catch (const YAML::BadFile&) {
     throw ConfigError(file, 0, "<root>", "cannot be read: file missing or unreadable");
   } catch (const YAML::ParserException& e) {
@@ -28,7 +57,9 @@ ConfigReader ConfigReader::load_file(const std::string& file) {
 
 ConfigReader ConfigReader::from_string(const std::string& text, const std::string& name) {
   try {
-    return ConfigReader(YAML::Load(text), name);
+    YAML::Node root = YAML::Load(text);
+    refuse_duplicate_keys(root, name, "");
+    return ConfigReader(root, name);
   } catch (const YAML::ParserException& e) {
     throw ConfigError(name, e.mark.line + 1, "<root>", "is not valid YAML: " + e.msg);
   }
