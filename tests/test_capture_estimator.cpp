@@ -221,6 +221,14 @@ TEST_CASE("the incremental estimator gives the naive one's local pose and a cont
 
 namespace {
 
+// The estimator spec of the tests below: the capture kind over a short window (8 token steps).
+stream::EstimatorSpec short_window_spec() {
+  stream::EstimatorSpec spec;
+  spec.kind = "capture";
+  spec.window_tokens = 8;
+  return spec;
+}
+
 double max_joint_gap(const std::vector<stream::PoseFrame>& a, const std::vector<stream::PoseFrame>& b,
                      const core::Mat3& R_a_b = core::Mat3::Identity(), const core::Vec3& t_a_b = core::Vec3::Zero()) {
   REQUIRE(a.size() == b.size());
@@ -239,9 +247,7 @@ double max_joint_gap(const std::vector<stream::PoseFrame>& a, const std::vector<
 TEST_CASE("after lost steps the estimator goes on from the last frame's facing and root, not the origin",
           "[estimator]") {
   auto m = tiny_capture_model(receptive_config());
-  stream::EstimatorSpec spec;
-  spec.kind = "capture";
-  spec.window_tokens = 8;
+  const stream::EstimatorSpec spec = short_window_spec();
   daemon::CaptureEstimator live(m, spec);
   std::mt19937 rng(5);
   std::vector<stream::PoseFrame> last;
@@ -269,9 +275,7 @@ TEST_CASE("after lost steps the estimator goes on from the last frame's facing a
 
 TEST_CASE("a new calibration (world epoch) starts the estimator over at the origin facing +Z", "[estimator]") {
   auto m = tiny_capture_model(receptive_config());
-  stream::EstimatorSpec spec;
-  spec.kind = "capture";
-  spec.window_tokens = 8;
+  const stream::EstimatorSpec spec = short_window_spec();
   daemon::CaptureEstimator live(m, spec);
   std::mt19937 rng(6);
   for (int64_t s = 0; s < 20; ++s) (void)live.push_step(token_step(s, rng));  // before calibration
@@ -289,9 +293,7 @@ TEST_CASE("a new calibration (world epoch) starts the estimator over at the orig
 TEST_CASE("a model is refused at a stream rate other than the one it was trained at", "[estimator]") {
   auto m = tiny_capture_model(test::tiny_vqvae_config());
   m->info = {{"training", {{"fps", 30.0}}}};
-  stream::EstimatorSpec spec;
-  spec.kind = "capture";
-  spec.window_tokens = 8;
+  stream::EstimatorSpec spec = short_window_spec();
   spec.model_dir = "models/x";
   spec.frame_rate_hz = 60;
   CHECK_THROWS_WITH(daemon::CaptureEstimator(m, spec),

@@ -118,6 +118,9 @@ TEST_CASE("a stopped and resumed encoder run ends with the uninterrupted run's w
   const auto wa = weights(*full.model->encoder), wb = weights(*rest.model->encoder);
   REQUIRE(wa.size() == wb.size());
   for (size_t i = 0; i < wa.size(); ++i) CHECK(torch::equal(wa[i], wb[i]));
+  // Finished and its checkpoint gone: --resume again is refused, not a silent retraining.
+  CHECK_FALSE(fs::exists(fs::path(opt.out_dir) / "checkpoint"));
+  CHECK_THROWS_WITH(train_encoder(tiny_config(), vq, ds, opt), Catch::Contains("holds a finished model"));
 
   // The schedule is applied: lr_min == lr is the constant schedule, a decay ends elsewhere.
   auto flat = tiny_config();
@@ -143,6 +146,12 @@ TEST_CASE("a stopped and resumed encoder run ends with the uninterrupted run's w
   other.d_model = 64;
   opt.stop_at_step = 0;
   CHECK_THROWS_WITH(train_encoder(other, vq, ds, opt), Catch::Contains("architecture"));
+  // ... and so is one with another recipe, naming the field; without --resume the checkpoint is kept.
+  auto slower = tiny_config();
+  slower.train.lr /= 2;
+  CHECK_THROWS_WITH(train_encoder(slower, vq, ds, opt), Catch::Contains("another recipe (recipe.lr: "));
+  opt.resume = false;
+  CHECK_THROWS_WITH(train_encoder(tiny_config(), vq, ds, opt), Catch::Contains("holds an unfinished run (step 2)"));
 }
 
 TEST_CASE("a weight-averaged run resumes exactly and ships the average", "[train]") {

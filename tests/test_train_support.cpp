@@ -8,6 +8,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <set>
 
 #include "pipeline/model/train_support.h"
@@ -59,6 +60,15 @@ TEST_CASE("a checkpoint restores weights, Adam and the generator, and checks wha
   ckpt.save(*net, adam, {{"step", 3}, {"kind", "toy"}, {"architecture", arch}});
   CHECK(ckpt.exists());
   CHECK_FALSE(fs::exists(dir.string() + ".tmp"));
+  CHECK(ckpt.step() == 3);
+  {  // Weights that went NaN are not saved over it: the checkpoint of step 3 stays.
+    torch::NoGradGuard ng;
+    const auto good = net->weight.clone();
+    net->weight[0][0].fill_(std::numeric_limits<float>::quiet_NaN());
+    CHECK_THROWS_WITH(ckpt.save(*net, adam, {{"step", 4}}), Catch::Contains("weight is not finite"));
+    net->weight.copy_(good);
+  }
+  CHECK(ckpt.step() == 3);
 
   // The uninterrupted run takes two more steps...
   step(net, adam);
@@ -81,8 +91,31 @@ TEST_CASE("a checkpoint restores weights, Adam and the generator, and checks wha
                     Catch::Contains("state.json") && Catch::Contains("architecture"));
   CHECK_THROWS_WITH(ckpt.load(*third, adam3, {{"kind", "other"}}), Catch::Contains("kind"));
 
+  // A second save swaps through checkpoint.old and leaves neither it nor the .tmp behind; remove() clears all.
+  ckpt.save(*net, adam, {{"step", 5}, {"kind", "toy"}, {"architecture", arch}});
+  CHECK(ckpt.step() == 5);
+  CHECK_FALSE(fs::exists(dir.string() + ".old"));
+  CHECK_FALSE(fs::exists(dir.string() + ".tmp"));
+
   std::ofstream(dir / "state.json") << "{ not json";
   CHECK_THROWS_WITH(ckpt.load(*third, adam3, nlohmann::json::object()), Catch::Contains("unreadable checkpoint state"));
+  ckpt.remove();
+  CHECK_FALSE(ckpt.exists());
+  CHECK_FALSE(fs::exists(dir));
+}
+
+TEST_CASE("resolve_resume refuses what would lose a run", "[train]") {
+  const fs::path out = test::temp_dir("train_support_resume");
+  const TrainCheckpoint ckpt{out / "checkpoint"};
+  CHECK_FALSE(resolve_resume(out, ckpt, false));
+  CHECK_FALSE(resolve_resume(out, ckpt, true));  // nothing there: a fresh start
+  std::ofstream(out / "model.json") << "{}";
+  CHECK_FALSE(resolve_resume(out, ckpt, false));  // retrained and replaced
+  CHECK_THROWS_WITH(resolve_resume(out, ckpt, true), Catch::Contains("holds a finished model"));
+  fs::create_directories(ckpt.dir);
+  std::ofstream(ckpt.dir / "state.json") << R"({"step": 42})";
+  CHECK(resolve_resume(out, ckpt, true));
+  CHECK_THROWS_WITH(resolve_resume(out, ckpt, false), Catch::Contains("holds an unfinished run (step 42)"));
 }
 
 TEST_CASE("the weight average follows the hand-computed recurrence, swaps in and out, and checkpoints", "[train]") {

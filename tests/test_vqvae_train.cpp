@@ -192,16 +192,28 @@ TEST_CASE("resume continues at the same step with the uninterrupted run's result
   CHECK(b1.step == 7);
   CHECK(fs::exists(fs::path(opt.out_dir) / "checkpoint" / "state.json"));
   CHECK_FALSE(fs::exists(fs::path(opt.out_dir) / kVqvaeInfoFile));
-  opt.stop_at_step = 0;
+  // Without --resume the unfinished run is not replaced.
+  CHECK_THROWS_WITH(train_vqvae(cfg, train, val, kMean, kStd, opt),
+                    Catch::Contains("holds an unfinished run (step 7)") && Catch::Contains("--resume"));
+  // Another recipe cannot resume it: the refusal names the field.
+  auto faster = cfg;
+  faster.train.lr *= 2;
   opt.resume = true;
+  CHECK_THROWS_WITH(train_vqvae(faster, train, val, kMean, kStd, opt), Catch::Contains("another recipe (recipe.lr: "));
+  // Killed between the two renames of a checkpoint swap: checkpoint.old alone is the checkpoint.
+  fs::rename(fs::path(opt.out_dir) / "checkpoint", fs::path(opt.out_dir) / "checkpoint.old");
+  opt.stop_at_step = 0;
   const auto b2 = train_vqvae(cfg, train, val, kMean, kStd, opt);
   REQUIRE(b2.finished);
+  CHECK_FALSE(fs::exists(fs::path(opt.out_dir) / "checkpoint.old"));
   CHECK(b2.step == 12);
   REQUIRE(b2.loss.size() == 5u);
   for (size_t i = 0; i < 5; ++i) CHECK(b2.loss[i] == a.loss[7 + i]);
   for (size_t i = 0; i < 7; ++i) CHECK(b1.loss[i] == a.loss[i]);
   CHECK(same_state(*a.model, *b2.model));
   CHECK(b2.val.mpjpe_mm == a.val.mpjpe_mm);
+  // Finished: --resume again would retrain from scratch and overwrite it, so it is refused.
+  CHECK_THROWS_WITH(train_vqvae(cfg, train, val, kMean, kStd, opt), Catch::Contains("holds a finished model"));
 
   // Another architecture cannot resume this checkpoint.
   opt.out_dir = test::temp_dir("vqvae_resume_c").string();
@@ -213,6 +225,23 @@ TEST_CASE("resume continues at the same step with the uninterrupted run's result
   opt.resume = true;
   opt.stop_at_step = 0;
   CHECK_THROWS_WITH(train_vqvae(other, train, val, kMean, kStd, opt), Catch::Contains("architecture"));
+}
+
+TEST_CASE("a diverging run stops at the first non-finite loss and writes no model", "[vqvae][train]") {
+  torch::set_num_threads(1);
+  auto cfg = tiny_config();
+  cfg.train.steps = 6;
+  cfg.train.batch = 4;
+  cfg.train.checkpoint_every = 2;
+  auto train = synthetic(4, 16, 3);
+  train[2][5][7].fill_(std::numeric_limits<float>::quiet_NaN());  // every batch holds it: the first loss is NaN
+  VqvaeTrainOptions opt;
+  opt.console = false;
+  opt.out_dir = test::temp_dir("vqvae_diverge").string();
+  CHECK_THROWS_WITH(train_vqvae(cfg, train, synthetic(2, 16, 4), kMean, kStd, opt),
+                    Catch::Contains("training diverged: loss nan at step 1"));
+  CHECK_FALSE(fs::exists(fs::path(opt.out_dir) / kVqvaeInfoFile));
+  CHECK_FALSE(fs::exists(fs::path(opt.out_dir) / "checkpoint"));
 }
 
 TEST_CASE("normalisation helpers and input checks", "[vqvae][io]") {

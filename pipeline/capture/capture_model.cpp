@@ -57,6 +57,7 @@ json read_json(const fs::path& file) {
 void write_json(const fs::path& file, const json& j) {
   std::ofstream f(file);
   f << j.dump(2) << "\n";
+  f.close();  // the last flush can fail (a full disk): checked after it
   if (!f) throw std::runtime_error(file.string() + ": write failed");
 }
 

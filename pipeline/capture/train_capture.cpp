@@ -154,6 +154,7 @@ struct TrainHooks {
   std::string kind;  // "encoder" | "baseline"
   torch::nn::Module* module = nullptr;
   json architecture;  // must match to resume
+  json resume_keys;   // must match too: {"recipe": ..., "datasets": [...], ("vqvae": ...)}
   std::function<StepResult(size_t pool, const at::Tensor& idx, const at::Tensor& active)> step;
   std::function<CaptureValMetrics()> validate;
 };
@@ -167,18 +168,20 @@ struct Checkpoint {
 
   void save(torch::nn::Module& module, torch::optim::Adam& opt, int step, const PoolSampler& sampler,
             const SetupSampler& setups, const TrainHooks& hooks, const model::WeightEma* ema) const {
-    files.save(module, opt,
-               {{"kind", hooks.kind},
-                {"step", step},
-                {"sampler", sampler.state()},
-                {"setup_rng", setups.state()},
-                {"architecture", hooks.architecture}},
-               ema);
+    json state = {{"kind", hooks.kind},
+                  {"step", step},
+                  {"sampler", sampler.state()},
+                  {"setup_rng", setups.state()},
+                  {"architecture", hooks.architecture}};
+    state.update(hooks.resume_keys);
+    files.save(module, opt, state, ema);
   }
 
   int load(torch::nn::Module& module, torch::optim::Adam& opt, PoolSampler& sampler, SetupSampler& setups,
            const TrainHooks& hooks, model::WeightEma* ema) const {
-    const json st = files.load(module, opt, {{"kind", hooks.kind}, {"architecture", hooks.architecture}}, ema);
+    json must_match = {{"kind", hooks.kind}, {"architecture", hooks.architecture}};
+    must_match.update(hooks.resume_keys);
+    const json st = files.load(module, opt, must_match, ema);
     sampler.restore(st.at("sampler"));
     setups.restore(st.at("setup_rng").get<std::string>());
     return st.at("step").get<int>();
@@ -195,10 +198,12 @@ struct RunDir {
 RunDir open_run_dir(const CaptureTrainOptions& opt) {
   fs::create_directories(opt.out_dir);
   Checkpoint ckpt{{fs::path(opt.out_dir) / "checkpoint"}};
-  const bool resuming = opt.resume && ckpt.exists();
+  const bool resuming = model::resolve_resume(opt.out_dir, ckpt.files, opt.resume);
   RunDir r{ckpt, resuming, model::make_train_logger(opt.out_dir, "capture-train", resuming, opt.console)};
   if (opt.resume && !r.resuming) {
     r.log->warn("resume requested but {} has no checkpoint; starting fresh", r.ckpt.dir().string());
+  } else if (!r.resuming && fs::exists(fs::path(opt.out_dir) / "model.json")) {
+    r.log->warn("{} holds a finished model; it is replaced when this run ends", opt.out_dir);
   }
   return r;
 }
@@ -464,6 +469,13 @@ json architecture_of(json cfg) {
   return cfg;
 }
 
+// The recipe and the training data a resumed run must share with the run it continues.
+json resume_keys_of(const json& cfg, const dataset::Dataset& data, const CaptureTrainOptions& opt) {
+  json datasets = json::array({data.manifest_sha256});
+  for (const auto* extra : opt.extra_train) datasets.push_back(extra->manifest_sha256);
+  return {{"recipe", model::train_recipe(cfg.at("train"))}, {"datasets", datasets}};
+}
+
 }  // namespace
 
 CaptureTrainResult train_encoder(const EncoderConfig& cfg, const model::LoadedVqvae& vq, const dataset::Dataset& data,
@@ -539,6 +551,9 @@ CaptureTrainResult train_encoder(const EncoderConfig& cfg, const model::LoadedVq
   encoder_config_to_json(cfg, cj);
   hooks.architecture = architecture_of(cj);
   hooks.architecture["codebook_size"] = k;
+  hooks.resume_keys = resume_keys_of(cj, data, opt);
+  // The target codes come from the VQ-VAE: another one (its training record differs) makes another run.
+  hooks.resume_keys["vqvae"] = vq.info.is_object() ? vq.info.value("training", json::object()) : json::object();
   hooks.step = [&](size_t pool, const at::Tensor& idx, const at::Tensor& active) {
     const SplitTensors& tr = pools[pool];
     const auto tokens = build_imu_tokens(tr.imu.index_select(0, idx), active);
@@ -628,11 +643,12 @@ CaptureTrainResult train_encoder(const EncoderConfig& cfg, const model::LoadedVq
   training["loss"] = to_string(cfg.loss);
   training["lambda"] = cfg.lambda;
   training["joint_loss_weight"] = cfg.joint_loss_weight;
+  model::require_finite(*enc, opt.out_dir + ": the trained encoder was not written");
   save_encoder_model(opt.out_dir, *enc, vq, training);
-  if (!opt.keep_checkpoint) fs::remove_all(ckpt.dir());
+  res.model = load_capture_model(opt.out_dir);  // read back before the checkpoint goes
+  if (!opt.keep_checkpoint) ckpt.files.remove();
   log->info("finished {} steps in {} ({:.2f} steps/s); model written to {}", res.step,
             model::format_duration(res.seconds), res.steps_per_s, opt.out_dir);
-  res.model = load_capture_model(opt.out_dir);
   return res;
 }
 
@@ -666,7 +682,9 @@ CaptureTrainResult train_baseline(const BaselineConfig& cfg, const dataset::Data
   json cj;
   baseline_config_to_json(cfg, cj);
   hooks.architecture = architecture_of(cj);
-  hooks.architecture.erase("joint_loss_weight");
+  hooks.architecture.erase("joint_loss_weight");  // a loss weight, not the architecture: in the recipe below
+  hooks.resume_keys = resume_keys_of(cj, data, opt);
+  hooks.resume_keys["recipe"]["joint_loss_weight"] = cfg.joint_loss_weight;
   hooks.step = [&](size_t pool, const at::Tensor& idx, const at::Tensor& active) {
     const SplitTensors& tr = pools[pool];
     const auto pred = net->forward(build_baseline_inputs(tr.imu.index_select(0, idx), active));
@@ -724,11 +742,12 @@ CaptureTrainResult train_baseline(const BaselineConfig& cfg, const dataset::Data
   }
   json training = provenance(data, opt, tc, res, epoch_steps, pools[0].imu.size(1), noisy);
   training["final"] = val_json(res.val, false);
+  model::require_finite(*net, opt.out_dir + ": the trained baseline was not written");
   save_baseline_model(opt.out_dir, *net, mean, stdv, training);
-  if (!opt.keep_checkpoint) fs::remove_all(ckpt.dir());
+  res.model = load_capture_model(opt.out_dir);  // read back before the checkpoint goes
+  if (!opt.keep_checkpoint) ckpt.files.remove();
   log->info("finished {} steps in {} ({:.2f} steps/s); model written to {}", res.step,
             model::format_duration(res.seconds), res.steps_per_s, opt.out_dir);
-  res.model = load_capture_model(opt.out_dir);
   return res;
 }
 

@@ -97,6 +97,8 @@ void write_npy_f32(const std::string& path, const std::vector<int64_t>& shape, c
   out.write(reinterpret_cast<const char*>(lb), 2);
   out.write(header.data(), static_cast<long>(header.size()));
   out.write(reinterpret_cast<const char*>(data.data()), static_cast<long>(data.size() * 4));
+  out.close();  // the last flush can fail (a full disk): checked after it
+  if (!out) throw std::runtime_error(path + ": write failed");
 }
 
 }  // namespace ego4o::core

@@ -5,7 +5,12 @@
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <mutex>
 #include <sstream>
@@ -150,13 +155,117 @@ void WeightEma::load(const std::string& path) {
   updates_ = updates;
 }
 
-bool TrainCheckpoint::exists() const { return fs::exists(dir / "state.json"); }
+namespace {
 
-bool TrainCheckpoint::has_weight_average() const { return fs::exists(dir / "ema.pt"); }
+fs::path with_suffix(const fs::path& dir, const char* suffix) { return dir.string() + suffix; }
+
+// fsync of a file or a directory (a rename is durable only once its directory is synced).
+void sync_path(const fs::path& p) {
+  const int fd = ::open(p.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) throw std::runtime_error(p.string() + ": cannot be opened to sync: " + std::strerror(errno));
+  const int rc = ::fsync(fd);
+  const int err = errno;
+  ::close(fd);
+  if (rc != 0) throw std::runtime_error(p.string() + ": fsync failed: " + std::strerror(err));
+}
+
+// The path and value of the first leaf where `saved` and `now` differ ("train.lr: 0.0005 in the checkpoint,
+// 0.001 now"), for a refusal that says what to put back.
+std::string first_difference(const json& saved, const json& now, const std::string& path) {
+  if (saved.is_object() && now.is_object()) {
+    for (const auto& [k, v] : now.items()) {
+      const std::string p = path + "." + k;
+      if (!saved.contains(k)) return p + ": absent in the checkpoint, " + v.dump() + " now";
+      if (saved.at(k) != v) return first_difference(saved.at(k), v, p);
+    }
+    for (const auto& [k, v] : saved.items()) {
+      if (!now.contains(k)) return path + "." + k + ": " + v.dump() + " in the checkpoint, absent now";
+    }
+  }
+  std::string a = saved.dump(), b = now.dump();
+  if (a.size() > 120) a = a.substr(0, 117) + "...";
+  if (b.size() > 120) b = b.substr(0, 117) + "...";
+  return path + ": " + a + " in the checkpoint, " + b + " now";
+}
+
+}  // namespace
+
+fs::path TrainCheckpoint::live() const {
+  if (fs::exists(dir / "state.json")) return dir;
+  const fs::path old = with_suffix(dir, ".old");
+  if (fs::exists(old / "state.json")) return old;  // killed between the two renames of a save
+  return {};
+}
+
+void WeightEma::require_finite(const std::string& what) const {
+  torch::NoGradGuard ng;
+  for (const auto& t : avg_) {
+    if (!torch::isfinite(t).all().template item<bool>()) throw std::runtime_error(what + " is not finite");
+  }
+}
+
+bool TrainCheckpoint::exists() const { return !live().empty(); }
+
+bool TrainCheckpoint::has_weight_average() const {
+  const fs::path d = live();
+  return !d.empty() && fs::exists(d / "ema.pt");
+}
+
+int TrainCheckpoint::step() const {
+  const fs::path d = live();
+  if (d.empty()) return -1;
+  try {
+    std::ifstream f(d / "state.json");
+    return json::parse(f).value("step", -1);
+  } catch (const json::exception&) {
+    return -1;
+  }
+}
+
+void TrainCheckpoint::remove() const {
+  fs::remove_all(dir);
+  fs::remove_all(with_suffix(dir, ".old"));
+  fs::remove_all(with_suffix(dir, ".tmp"));
+}
+
+bool resolve_resume(const fs::path& out_dir, const TrainCheckpoint& ckpt, bool resume, const std::string& model_file) {
+  if (ckpt.exists()) {
+    if (resume) return true;
+    throw std::runtime_error(ckpt.dir.string() + " holds an unfinished run (step " + std::to_string(ckpt.step()) +
+                             "): --resume continues it; to start over, remove it or give another --out");
+  }
+  if (resume && fs::exists(out_dir / model_file)) {
+    throw std::runtime_error(out_dir.string() + " holds a finished model (" + model_file +
+                             ") and no checkpoint: there is nothing to resume; without --resume the model is trained "
+                             "again from scratch and replaced");
+  }
+  return false;
+}
+
+json train_recipe(json train) {
+  for (const char* k : {"checkpoint_every", "log_every", "val_every", "val_max_windows", "threads"}) train.erase(k);
+  return train;
+}
+
+void require_finite(const torch::nn::Module& module, const std::string& what) {
+  torch::NoGradGuard ng;
+  const auto finite = [](const at::Tensor& t) { return torch::isfinite(t).all().template item<bool>(); };
+  for (const auto& item : module.named_parameters()) {
+    if (!finite(item.value())) throw std::runtime_error(what + ": parameter " + item.key() + " is not finite");
+  }
+  for (const auto& item : module.named_buffers()) {
+    if (item.value().is_floating_point() && !finite(item.value())) {
+      throw std::runtime_error(what + ": buffer " + item.key() + " is not finite");
+    }
+  }
+}
 
 void TrainCheckpoint::save(torch::nn::Module& module, torch::optim::Adam& adam, const json& state,
                            const WeightEma* ema) const {
-  const fs::path tmp = dir.string() + ".tmp";
+  require_finite(module, dir.string() + ": not saved, the last checkpoint is kept (training diverged?)");
+  if (ema) ema->require_finite(dir.string() + ": not saved, the last checkpoint is kept: the weight average");
+  const fs::path tmp = with_suffix(dir, ".tmp");
+  const fs::path old = with_suffix(dir, ".old");
   fs::remove_all(tmp);
   fs::create_directories(tmp);
   save_module_weights(module, (tmp / "model.pt").string());
@@ -173,13 +282,26 @@ void TrainCheckpoint::save(torch::nn::Module& module, torch::optim::Adam& adam, 
     f.close();  // the last flush can fail too (disk full): check after it, before the rename
     if (!f) throw std::runtime_error((tmp / "state.json").string() + ": cannot be written");
   }
-  fs::remove_all(dir);
+  for (const auto& e : fs::directory_iterator(tmp)) sync_path(e.path());
+  sync_path(tmp);
+  // DIR -> DIR.old only when DIR is complete; after a save cut short between the renames DIR is absent and
+  // DIR.old is the checkpoint, kept until the new one is in place.
+  if (fs::exists(dir / "state.json")) {
+    fs::remove_all(old);
+    fs::rename(dir, old);
+  } else {
+    fs::remove_all(dir);
+  }
   fs::rename(tmp, dir);
+  sync_path(dir.parent_path().empty() ? fs::path(".") : dir.parent_path());
+  fs::remove_all(old);
 }
 
 json TrainCheckpoint::load(torch::nn::Module& module, torch::optim::Adam& adam, const json& must_match,
                            WeightEma* ema) const {
-  const auto state_file = (dir / "state.json").string();
+  const fs::path d = live();
+  if (d.empty()) throw std::runtime_error(dir.string() + ": no checkpoint (state.json) to resume");
+  const auto state_file = (d / "state.json").string();
   json st;
   try {
     std::ifstream f(state_file);
@@ -189,21 +311,22 @@ json TrainCheckpoint::load(torch::nn::Module& module, torch::optim::Adam& adam, 
   }
   for (const auto& [key, want] : must_match.items()) {
     if (!st.contains(key) || st.at(key) != want) {
-      throw std::runtime_error(state_file + ": the checkpoint was trained with another " + key +
-                               " (model or architecture); start a fresh run or use another --out");
+      const std::string what = st.contains(key) ? first_difference(st.at(key), want, key) : key + ": not recorded";
+      throw std::runtime_error(state_file + ": the checkpoint was trained with another " + key + " (" + what +
+                               "); resume with the run's own settings, or start a fresh run in another --out");
     }
   }
-  load_module_weights(module, (dir / "model.pt").string());
+  load_module_weights(module, (d / "model.pt").string());
   torch::serialize::InputArchive oa;
-  oa.load_from((dir / "optimizer.pt").string());
+  oa.load_from((d / "optimizer.pt").string());
   adam.load(oa);
   torch::serialize::InputArchive ra;
-  ra.load_from((dir / "rng.pt").string());
+  ra.load_from((d / "rng.pt").string());
   at::Tensor rng;
   ra.read("torch_rng", rng);
   set_generator_state(rng);
   // A checkpoint of a run without the average resumes with one that starts now (the caller says so).
-  if (ema && has_weight_average()) ema->load((dir / "ema.pt").string());
+  if (ema && has_weight_average()) ema->load((d / "ema.pt").string());
   return st;
 }
 

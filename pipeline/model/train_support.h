@@ -52,6 +52,8 @@ class WeightEma {
   void update(int64_t step);
   bool has_average() const { return updates_ > 0; }
   int64_t updates() const { return updates_; }
+  // Throws "<what> is not finite" when the average holds a NaN or an infinity.
+  void require_finite(const std::string& what) const;
 
   // While a guard lives the module holds the averaged weights; the trained ones come back when it dies.
   class Applied {
@@ -84,21 +86,43 @@ class WeightEma {
 
 // A resumable training state in one directory: the module's weights (model.pt), Adam's moments
 // (optimizer.pt), libtorch's CPU generator (rng.pt), the weight average when the run keeps one (ema.pt) and
-// the trainer's own JSON (state.json: step, sampler states, architecture). Written to DIR.tmp and renamed, so
-// a kill mid-write leaves the previous checkpoint.
+// the trainer's own JSON (state.json: step, sampler states, architecture, recipe). Written to DIR.tmp and
+// synced, then swapped in through DIR.old (DIR -> DIR.old, DIR.tmp -> DIR, DIR.old removed), so that a kill or
+// a power cut at any point leaves one complete checkpoint: DIR, else DIR.old, which exists() and load() fall
+// back to.
 struct TrainCheckpoint {
   std::filesystem::path dir;
 
   bool exists() const;
   bool has_weight_average() const;  // the run kept one (ema.pt)
+  int step() const;                 // the saved step (state.json), -1 when there is none
+  void remove() const;              // DIR, DIR.old and DIR.tmp (a finished run)
+  // Refuses non-finite weights (or average): a diverged step must not replace the last good checkpoint.
   void save(torch::nn::Module& module, torch::optim::Adam& adam, const nlohmann::json& state,
             const WeightEma* ema = nullptr) const;
-  // Reads state.json, checks that each key of `must_match` holds the same value there (kind, architecture),
-  // then restores weights, optimizer, generator and (given `ema` and an ema.pt) the weight average. Returns the
-  // state; errors name the file.
+  // Reads state.json, checks that each key of `must_match` holds the same value there (kind, architecture,
+  // recipe, dataset), naming the first field that differs, then restores weights, optimizer, generator and
+  // (given `ema` and an ema.pt) the weight average. Returns the state; errors name the file.
   nlohmann::json load(torch::nn::Module& module, torch::optim::Adam& adam, const nlohmann::json& must_match,
                       WeightEma* ema = nullptr) const;
+
+ private:
+  std::filesystem::path live() const;  // DIR, or DIR.old after a swap cut short; empty when neither is complete
 };
+
+// Decides, before anything is written to `out_dir`, whether a run resumes (docs/TRAINING.md "Resuming").
+// Refuses what would lose work: a checkpoint there without `resume` (its run would be replaced), and `resume`
+// where a finished model (`model_file`) has no checkpoint (it would be trained again from scratch and
+// overwritten). `resume` with neither starts fresh (false; the caller says so).
+bool resolve_resume(const std::filesystem::path& out_dir, const TrainCheckpoint& ckpt, bool resume,
+                    const std::string& model_file = "model.json");
+
+// The keys of a config's `train` block that must not change when a run resumes (all but checkpoint, log and
+// validation intervals and threads, which change nothing a run computes but its speed).
+nlohmann::json train_recipe(nlohmann::json train);
+
+// Throws "<what>: ... not finite" when a parameter or buffer of `module` holds a NaN or an infinity.
+void require_finite(const torch::nn::Module& module, const std::string& what);
 
 // A logger writing OUT_DIR/train.log (appended when resuming) and, with `console`, stdout.
 std::shared_ptr<spdlog::logger> make_train_logger(const std::string& out_dir, const std::string& name, bool append,

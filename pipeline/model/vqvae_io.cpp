@@ -123,6 +123,7 @@ void save_vqvae(const std::string& dir, VqvaeImpl& model, const at::Tensor& mean
   const auto info_file = (d / kVqvaeInfoFile).string();
   std::ofstream f(info_file);
   f << info.dump(2) << "\n";
+  f.close();  // the last flush can fail (a full disk): checked after it
   if (!f) throw std::runtime_error(info_file + ": write failed");
 }
 

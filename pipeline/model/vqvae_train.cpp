@@ -5,6 +5,7 @@
 #include <torch/torch.h>
 
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -116,8 +117,20 @@ VqvaeTrainResult train_vqvae(const VqvaeConfig& cfg, const at::Tensor& train_in,
 
   fs::create_directories(opt.out_dir);
   TrainCheckpoint ckpt{fs::path(opt.out_dir) / "checkpoint"};
-  const bool resuming = opt.resume && ckpt.exists();
+  const bool resuming = resolve_resume(opt.out_dir, ckpt, opt.resume, kVqvaeInfoFile);
   auto log = make_train_logger(opt.out_dir, "vqvae-train", resuming, opt.console);
+  // What a resumed run must share with the one it continues: the recipe and the data (the architecture is
+  // checked with it).
+  nlohmann::json cfg_json;
+  vqvae_config_to_json(cfg, cfg_json);
+  const nlohmann::json recipe = train_recipe(cfg_json.at("train"));
+  const nlohmann::json data_id = opt.dataset_manifest_sha256;
+  // The normalisation too: a resume without the first run's --init would take the dataset's statistics.
+  const auto values = [](const at::Tensor& t) {
+    const auto c = t.contiguous();
+    return std::vector<float>(c.data_ptr<float>(), c.data_ptr<float>() + c.numel());
+  };
+  const nlohmann::json norm_id = {{"mean", values(mean_t)}, {"std", values(std_t)}};
 
   torch::set_num_threads(tc.threads);
   torch::manual_seed(tc.seed);
@@ -134,12 +147,18 @@ VqvaeTrainResult train_vqvae(const VqvaeConfig& cfg, const at::Tensor& train_in,
   int step = 0;
   nlohmann::json init_info;
   if (resuming) {
-    const auto st = ckpt.load(*model, adam, {{"architecture", architecture_json(cfg)}});
+    const auto st = ckpt.load(*model, adam,
+                              {{"architecture", architecture_json(cfg)},
+                               {"recipe", recipe},
+                               {"dataset", data_id},
+                               {"normalisation", norm_id}});
     sampler.restore(st.at("sampler"));
     step = st.at("step").get<int>();
     log->info("resumed from {} at step {}", ckpt.dir.string(), step);
   } else if (opt.resume) {
     log->warn("resume requested but {} has no checkpoint; starting fresh", ckpt.dir.string());
+  } else if (fs::exists(fs::path(opt.out_dir) / kVqvaeInfoFile)) {
+    log->warn("{} holds a finished model; it is replaced when this run ends", opt.out_dir);
   }
   if (opt.init != nullptr) {
     // Kept in model.json also when resuming, so the provenance of a warm-started model survives a stop.
@@ -173,7 +192,13 @@ VqvaeTrainResult train_vqvae(const VqvaeConfig& cfg, const at::Tensor& train_in,
   };
 
   auto save_checkpoint = [&]() {
-    ckpt.save(*model, adam, {{"step", step}, {"sampler", sampler.state()}, {"architecture", architecture_json(cfg)}});
+    ckpt.save(*model, adam,
+              {{"step", step},
+               {"sampler", sampler.state()},
+               {"architecture", architecture_json(cfg)},
+               {"recipe", recipe},
+               {"dataset", data_id},
+               {"normalisation", norm_id}});
   };
 
   while (step < tc.steps) {
@@ -201,6 +226,11 @@ VqvaeTrainResult train_vqvae(const VqvaeConfig& cfg, const at::Tensor& train_in,
     ++step;
 
     const double l = loss.item<double>();
+    if (!std::isfinite(l)) {
+      // The update just taken came from this loss: stop before it reaches a checkpoint or the model.
+      throw std::runtime_error("training diverged: loss " + std::to_string(l) + " at step " + std::to_string(step) +
+                               "; the last checkpoint (" + ckpt.dir.string() + ") is kept");
+    }
     res.loss.push_back(l);
     acc_loss += l;
     acc_recon += recon.item<double>();
@@ -272,8 +302,10 @@ VqvaeTrainResult train_vqvae(const VqvaeConfig& cfg, const at::Tensor& train_in,
   }
   training["final"] = final_metrics;
   model->eval();
+  require_finite(*model, opt.out_dir + ": the trained model was not written");
   save_vqvae(opt.out_dir, *model, mean_t, std_t, training);
-  if (!opt.keep_checkpoint) fs::remove_all(ckpt.dir);
+  (void)load_vqvae(opt.out_dir);  // read back before the checkpoint goes: a model that does not load is no model
+  if (!opt.keep_checkpoint) ckpt.remove();
   log->info("finished {} steps in {}; model written to {}", step, format_duration(res.seconds), opt.out_dir);
   res.model = model;
   return res;
