@@ -423,11 +423,13 @@ namespace {
 // The kinematic estimator held at its first step until the test opens the gate: with stream.deterministic
 // the full inference queue then blocks the pipeline thread, which stops taking commands.
 std::atomic<bool> g_gate_open{true};
+std::atomic<int> g_steps_entered{0};  // push_step calls so far
 
 class GatedEstimator final : public stream::PoseEstimator {
  public:
   std::string name() const override { return "gated"; }
   std::vector<stream::PoseFrame> push_step(const stream::TokenStep& step) override {
+    g_steps_entered.fetch_add(1);
     while (!g_gate_open.load()) std::this_thread::sleep_for(std::chrono::milliseconds(2));
     return inner_.push_step(step);
   }
@@ -449,13 +451,20 @@ TEST_CASE("a command answered busy was withdrawn: it does not run once the pipel
   const auto dir = test::daemon_temp_dir("daemon_busy_withdrawn");
   const std::string rec = (dir / "late.e4rec").string();
   g_gate_open = false;
+  g_steps_entered = 0;
   auto opt = DaemonThread::options(test::daemon_yaml("  control_timeout_s: 0.3\n",
                                                      "stream:\n  deterministic: true\n  inference_queue: 1\n"
                                                      "imu:\n  - driver: sim\n    options:\n      speed: 1\n"));
   opt.estimators.add("kinematic", make_gated, "the kinematic estimator, held until the test says go");
   DaemonThread d(std::move(opt), 60.0);
   test::ControlClient ctl(ctx, d.ctl());
-  std::this_thread::sleep_for(std::chrono::milliseconds(500));  // the pipeline is stuck behind the estimator by now
+  // Stuck for sure: the estimator holds step 0, the one-step queue fills with step 1, and the pipeline waits to
+  // push step 2, 8 frames (267 ms of the real-time sim) later. Anchored on the first step, not on the start
+  // time, which a loaded machine stretches (a fixed 500 ms from the start was sometimes too early).
+  for (int i = 0; i < 1000 && g_steps_entered.load() == 0; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  REQUIRE(g_steps_entered.load() > 0);
+  std::this_thread::sleep_for(std::chrono::milliseconds(1000));
   v1::Request r;
   r.set_id(1);
   r.mutable_start_recording()->set_path(rec);
