@@ -20,7 +20,7 @@ namespace {
 struct EvalArgs {
   std::string model, data, json, dump, split = "val", setups = "all", noise = "off", decoding = "argmax";
   int64_t max_windows = 0;
-  int threads = 2;
+  int threads = 1;          // measured fastest on the shared 2-core machine (docs/PERFORMANCE.md)
   bool continuous = false;  // recon: bypass the quantiser
 };
 

@@ -1,6 +1,8 @@
 // `ego4o train vqvae|encoder|baseline`: train a model on a built dataset into a model directory.
 #include <torch/torch.h>
 
+#include <atomic>
+#include <csignal>
 #include <iostream>
 #include <memory>
 #include <optional>
@@ -20,6 +22,42 @@
 namespace ego4o::daemon {
 
 namespace {
+
+// Ctrl-C or SIGTERM during training: the step finishes, a checkpoint is written and the command exits 128 +
+// the signal (`--resume` continues). The handler puts the default action back, so a second one kills at once.
+// A signal ignored at start (a job started with `&` from a script ignores SIGINT) stays ignored.
+std::atomic<int> g_stop_signal{0};
+std::atomic<bool> g_stop_training{false};
+
+void on_stop_signal(int sig) {
+  g_stop_signal.store(sig);
+  g_stop_training.store(true);
+  std::signal(sig, SIG_DFL);
+}
+
+class CheckpointOnSignal {
+ public:
+  CheckpointOnSignal() {
+    for (int sig : {SIGINT, SIGTERM}) {
+      if (std::signal(sig, on_stop_signal) == SIG_IGN) std::signal(sig, SIG_IGN);
+    }
+  }
+  ~CheckpointOnSignal() {
+    for (int sig : {SIGINT, SIGTERM}) {
+      if (std::signal(sig, SIG_DFL) == SIG_IGN) std::signal(sig, SIG_IGN);
+    }
+  }
+  CheckpointOnSignal(const CheckpointOnSignal&) = delete;
+  CheckpointOnSignal& operator=(const CheckpointOnSignal&) = delete;
+
+  // The exit status for a run stopped by a signal, or nullopt.
+  static std::optional<int> stopped_by_signal(bool finished) {
+    const int sig = g_stop_signal.load();
+    if (finished || sig == 0) return std::nullopt;
+    std::cout << "stopped by signal " << sig << "; the checkpoint is written, --resume continues\n";
+    return 128 + sig;
+  }
+};
 
 struct TrainArgs {
   std::string config, data, out, vqvae;
@@ -53,6 +91,8 @@ int run_train_vqvae(const TrainArgs& a) {
   opt.dataset_dir = a.data;
   opt.stop_at_step = a.stop_at_step;
   opt.init = init ? &*init : nullptr;
+  opt.stop_requested = &g_stop_training;
+  const CheckpointOnSignal on_signal;
   const auto r = model::train_vqvae(cfg, train, val, mean, std, opt);
   std::cout << (r.finished ? "finished" : "stopped") << " at step " << r.step << " (" << r.steps_per_s << " steps/s); ";
   if (r.val.windows > 0) {
@@ -60,7 +100,7 @@ int run_train_vqvae(const TrainArgs& a) {
   } else {  // stopped before the first validation, or no validation windows: no number is better than a 0
     std::cout << "not validated\n";
   }
-  return 0;
+  return CheckpointOnSignal::stopped_by_signal(r.finished).value_or(0);
 }
 
 int run_train_capture(const TrainArgs& a, bool baseline) {
@@ -77,6 +117,8 @@ int run_train_capture(const TrainArgs& a, bool baseline) {
   opt.out_dir = a.out;
   opt.resume = a.resume;
   opt.stop_at_step = a.stop_at_step;
+  opt.stop_requested = &g_stop_training;
+  const CheckpointOnSignal on_signal;
   for (const auto& e : extra) opt.extra_train.push_back(&e);
   capture::CaptureTrainResult r;
   if (baseline) {
@@ -96,7 +138,7 @@ int run_train_capture(const TrainArgs& a, bool baseline) {
   } else {
     std::cout << "not validated\n";
   }
-  return 0;
+  return CheckpointOnSignal::stopped_by_signal(r.finished).value_or(0);
 }
 
 }  // namespace

@@ -1,6 +1,4 @@
 // ego4o: the capture daemon and its tools, one executable with subcommands.
-#include <spdlog/spdlog.h>
-
 #include <CLI/CLI.hpp>
 #include <exception>
 #include <iostream>
@@ -62,7 +60,8 @@ int main(int argc, char** argv) {
     // shell script), after CLI11's message.
     return app.exit(e) == 0 ? 0 : 2;
   } catch (const std::exception& e) {
-    spdlog::error("{}", e.what());
+    // On stderr whatever the command's logger: a script reading stdout (tap --json, eval) must not get it.
+    std::cerr << "ego4o: error: " << e.what() << "\n";
     return 1;
   }
   return rc;

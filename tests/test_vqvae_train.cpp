@@ -6,6 +6,7 @@
 // clang-format on
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
@@ -214,6 +215,23 @@ TEST_CASE("resume continues at the same step with the uninterrupted run's result
   CHECK(b2.val.mpjpe_mm == a.val.mpjpe_mm);
   // Finished: --resume again would retrain from scratch and overwrite it, so it is refused.
   CHECK_THROWS_WITH(train_vqvae(cfg, train, val, kMean, kStd, opt), Catch::Contains("holds a finished model"));
+
+  // A stop request (ego4o train's SIGINT/SIGTERM handler sets it) checkpoints and returns unfinished after
+  // the current step; the resumed run ends as the uninterrupted one.
+  std::atomic<bool> stop{true};
+  opt.out_dir = test::temp_dir("vqvae_resume_d").string();
+  opt.resume = false;
+  opt.stop_requested = &stop;
+  const auto d1 = train_vqvae(cfg, train, val, kMean, kStd, opt);
+  CHECK_FALSE(d1.finished);
+  CHECK(d1.step == 0);
+  CHECK(fs::exists(fs::path(opt.out_dir) / "checkpoint" / "state.json"));
+  stop = false;
+  opt.resume = true;
+  const auto d2 = train_vqvae(cfg, train, val, kMean, kStd, opt);
+  REQUIRE(d2.finished);
+  CHECK(same_state(*a.model, *d2.model));
+  opt.stop_requested = nullptr;
 
   // Another architecture cannot resume this checkpoint.
   opt.out_dir = test::temp_dir("vqvae_resume_c").string();

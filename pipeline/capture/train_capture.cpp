@@ -323,6 +323,7 @@ void run_loop(const CaptureTrainSettings& tc, TrainHooks& hooks, const std::vect
 
   while (step < total) {
     if (opt.stop_at_step > 0 && step >= opt.stop_at_step) break;
+    if (opt.stop_requested != nullptr && opt.stop_requested->load()) break;  // checkpointed below
     const auto [pool, idx_v] = sampler.next();
     ++res.pool_steps[pool];
     const auto idx = torch::tensor(idx_v, torch::kLong);

@@ -2,6 +2,8 @@
 // (libtorch).
 #pragma once
 
+#include <atomic>
+
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -21,9 +23,12 @@ namespace ego4o::capture {
 struct CaptureModel;
 
 struct CaptureTrainOptions {
-  std::string out_dir;           // the model directory (capture_model.h); checkpoints in out_dir/checkpoint
-  bool resume = false;           // continue from out_dir/checkpoint when it exists
-  int stop_at_step = 0;          // > 0: checkpoint and return unfinished once this step is reached
+  std::string out_dir;   // the model directory (capture_model.h); checkpoints in out_dir/checkpoint
+  bool resume = false;   // continue from out_dir/checkpoint when it exists
+  int stop_at_step = 0;  // > 0: checkpoint and return unfinished once this step is reached
+  // Set (from a signal handler, say) to checkpoint and return unfinished after the current step, as
+  // stop_at_step does; not owned.
+  const std::atomic<bool>* stop_requested = nullptr;
   bool keep_checkpoint = false;  // keep out_dir/checkpoint after a finished run
   bool console = true;           // progress lines on stdout too (always in out_dir/train.log)
   // More training windows: the train splits of these datasets join the main one's (their val splits are not

@@ -203,6 +203,7 @@ VqvaeTrainResult train_vqvae(const VqvaeConfig& cfg, const at::Tensor& train_in,
 
   while (step < tc.steps) {
     if (opt.stop_at_step > 0 && step >= opt.stop_at_step) break;
+    if (opt.stop_requested != nullptr && opt.stop_requested->load()) break;  // checkpointed below
     const auto idx = sampler.next();
     const auto x = train.index_select(0, torch::tensor(idx, torch::kLong));
     const auto out = model->forward(x);

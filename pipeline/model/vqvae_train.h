@@ -1,6 +1,8 @@
 // Training and validation of a VQ-VAE on normalised feature windows (Adam, checkpoints, resume, train.log).
 #pragma once
 
+#include <atomic>
+
 #include <ATen/core/Tensor.h>
 
 #include <memory>
@@ -20,8 +22,11 @@ struct VqvaeTrainOptions {
   std::string dataset_manifest_sha256;  // provenance, copied into model.json
   std::string dataset_dir;              // provenance
   int stop_at_step = 0;                 // > 0: checkpoint and return unfinished once this step is reached
-  bool keep_checkpoint = false;         // keep out_dir/checkpoint after a finished run
-  bool console = true;                  // progress lines on stdout too (always in out_dir/train.log)
+  // Set (from a signal handler, say) to checkpoint and return unfinished after the current step, as
+  // stop_at_step does; not owned.
+  const std::atomic<bool>* stop_requested = nullptr;
+  bool keep_checkpoint = false;  // keep out_dir/checkpoint after a finished run
+  bool console = true;           // progress lines on stdout too (always in out_dir/train.log)
   // A trained model of the same architecture whose weights (and EMA codebooks) start this run, as the
   // Ego4o code starts from the TLControl VQ-VAE; the optimiser starts fresh. Its weights are ignored when
   // resuming (the checkpoint has them), its provenance is kept. The caller loads it once: its mean/std are
