@@ -80,6 +80,11 @@ void set_generator_state(const at::Tensor& s) {
   gen.set_state(s);
 }
 
+bool all_finite(const at::Tensor& t) {
+  torch::NoGradGuard ng;
+  return torch::isfinite(t).all().item<bool>();
+}
+
 }  // namespace
 
 WeightEma::WeightEma(torch::nn::Module& module, double decay, int64_t start_step)
@@ -155,6 +160,12 @@ void WeightEma::load(const std::string& path) {
   updates_ = updates;
 }
 
+void WeightEma::require_finite(const std::string& what) const {
+  for (const auto& t : avg_) {
+    if (!all_finite(t)) throw std::runtime_error(what + " is not finite");
+  }
+}
+
 namespace {
 
 fs::path with_suffix(const fs::path& dir, const char* suffix) { return dir.string() + suffix; }
@@ -195,13 +206,6 @@ fs::path TrainCheckpoint::live() const {
   const fs::path old = with_suffix(dir, ".old");
   if (fs::exists(old / "state.json")) return old;  // killed between the two renames of a save
   return {};
-}
-
-void WeightEma::require_finite(const std::string& what) const {
-  torch::NoGradGuard ng;
-  for (const auto& t : avg_) {
-    if (!torch::isfinite(t).all().template item<bool>()) throw std::runtime_error(what + " is not finite");
-  }
 }
 
 bool TrainCheckpoint::exists() const { return !live().empty(); }
@@ -248,13 +252,11 @@ json train_recipe(json train) {
 }
 
 void require_finite(const torch::nn::Module& module, const std::string& what) {
-  torch::NoGradGuard ng;
-  const auto finite = [](const at::Tensor& t) { return torch::isfinite(t).all().template item<bool>(); };
   for (const auto& item : module.named_parameters()) {
-    if (!finite(item.value())) throw std::runtime_error(what + ": parameter " + item.key() + " is not finite");
+    if (!all_finite(item.value())) throw std::runtime_error(what + ": parameter " + item.key() + " is not finite");
   }
   for (const auto& item : module.named_buffers()) {
-    if (item.value().is_floating_point() && !finite(item.value())) {
+    if (item.value().is_floating_point() && !all_finite(item.value())) {
       throw std::runtime_error(what + ": buffer " + item.key() + " is not finite");
     }
   }
