@@ -118,6 +118,18 @@ TEST_CASE("a stopped and resumed encoder run ends with the uninterrupted run's w
   const auto wa = weights(*full.model->encoder), wb = weights(*rest.model->encoder);
   REQUIRE(wa.size() == wb.size());
   for (size_t i = 0; i < wa.size(); ++i) CHECK(torch::equal(wa[i], wb[i]));
+  // The validation from before the stop (step 3) is in the resumed run's history and its model.json.
+  REQUIRE(part.history.size() == 1);
+  REQUIRE(rest.history.size() == full.history.size());
+  for (size_t i = 0; i < full.history.size(); ++i) {
+    CHECK(rest.history[i]["step"] == full.history[i]["step"]);
+    CHECK(rest.history[i]["mpjpe_mm"] == full.history[i]["mpjpe_mm"]);
+  }
+  {
+    std::ifstream f(fs::path(opt.out_dir) / "model.json");
+    const auto info = nlohmann::json::parse(f);
+    CHECK(info.at("training").at("validation").size() == full.history.size());
+  }
   // Finished and its checkpoint gone: --resume again is refused, not a silent retraining.
   CHECK_FALSE(fs::exists(fs::path(opt.out_dir) / "checkpoint"));
   CHECK_THROWS_WITH(train_encoder(tiny_config(), vq, ds, opt), Catch::Contains("holds a finished model"));

@@ -166,24 +166,31 @@ struct Checkpoint {
   bool exists() const { return files.exists(); }
   const fs::path& dir() const { return files.dir; }
 
+  // `history` (the validations so far) rides along so that model.json's training.validation of a resumed
+  // run lists the validations from before the stop too.
   void save(torch::nn::Module& module, torch::optim::Adam& opt, int step, const PoolSampler& sampler,
-            const SetupSampler& setups, const TrainHooks& hooks, const model::WeightEma* ema) const {
+            const SetupSampler& setups, const TrainHooks& hooks, const model::WeightEma* ema,
+            const json& history) const {
     json state = {{"kind", hooks.kind},
                   {"step", step},
                   {"sampler", sampler.state()},
                   {"setup_rng", setups.state()},
-                  {"architecture", hooks.architecture}};
+                  {"architecture", hooks.architecture},
+                  {"validation_history", history}};
     state.update(hooks.resume_keys);
     files.save(module, opt, state, ema);
   }
 
   int load(torch::nn::Module& module, torch::optim::Adam& opt, PoolSampler& sampler, SetupSampler& setups,
-           const TrainHooks& hooks, model::WeightEma* ema) const {
+           const TrainHooks& hooks, model::WeightEma* ema, json& history) const {
     json must_match = {{"kind", hooks.kind}, {"architecture", hooks.architecture}};
     must_match.update(hooks.resume_keys);
     const json st = files.load(module, opt, must_match, ema);
     sampler.restore(st.at("sampler"));
     setups.restore(st.at("setup_rng").get<std::string>());
+    // Checkpoints written before the history was kept have none: the model then lists this run's only.
+    history = st.value("validation_history", json::array());
+    if (!history.is_array()) throw std::runtime_error(files.dir.string() + ": validation_history is not an array");
     return st.at("step").get<int>();
   }
 };
@@ -255,8 +262,9 @@ void run_loop(const CaptureTrainSettings& tc, TrainHooks& hooks, const std::vect
   model::WeightEma* ema_ptr = ema ? &*ema : nullptr;
   int step = 0;
   if (run.resuming) {
-    step = ckpt.load(*hooks.module, adam, sampler, setups, hooks, ema_ptr);
-    log.info("resumed from {} at step {}", ckpt.dir().string(), step);
+    step = ckpt.load(*hooks.module, adam, sampler, setups, hooks, ema_ptr, res.history);
+    log.info("resumed from {} at step {} (log lines above for later steps were not checkpointed)", ckpt.dir().string(),
+             step);
     if (ema && step >= tc.weight_ema_start && !ema->has_average()) {
       log.warn("the checkpoint keeps no weight average; averaging starts at step {}", step + 1);
     }
@@ -368,7 +376,7 @@ void run_loop(const CaptureTrainSettings& tc, TrainHooks& hooks, const std::vect
     }
     if (step % val_every == 0 && step < total) validate();
     if (tc.checkpoint_every > 0 && step % tc.checkpoint_every == 0 && step < total) {
-      ckpt.save(*hooks.module, adam, step, sampler, setups, hooks, ema_ptr);
+      ckpt.save(*hooks.module, adam, step, sampler, setups, hooks, ema_ptr, res.history);
     }
   }
   res.step = step;
@@ -382,7 +390,7 @@ void run_loop(const CaptureTrainSettings& tc, TrainHooks& hooks, const std::vect
     log.info("steps of this run per training pool: {}", per_pool);
   }
   if (!res.finished) {
-    ckpt.save(*hooks.module, adam, step, sampler, setups, hooks, ema_ptr);
+    ckpt.save(*hooks.module, adam, step, sampler, setups, hooks, ema_ptr, res.history);
     log.info("stopped at step {} (checkpoint {}); resume to continue", step, ckpt.dir().string());
     return;
   }

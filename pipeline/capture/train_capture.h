@@ -61,7 +61,7 @@ struct CaptureTrainResult {
   CaptureValMetrics val;            // the last validation (windows 0 without a val split); of the weight
                                     // average when the run keeps one
   int64_t ema_updates = 0;          // steps in the weight average the model holds (0: none)
-  nlohmann::json history = nlohmann::json::array();  // every validation of this call
+  nlohmann::json history = nlohmann::json::array();  // every validation of the run, before a resume too
 };
 
 // Eq. 1 (ego4o-code.md §2): GT codes = vqvae.encode(normalised GT features), computed once; each sample's

@@ -154,7 +154,8 @@ VqvaeTrainResult train_vqvae(const VqvaeConfig& cfg, const at::Tensor& train_in,
                                {"normalisation", norm_id}});
     sampler.restore(st.at("sampler"));
     step = st.at("step").get<int>();
-    log->info("resumed from {} at step {}", ckpt.dir.string(), step);
+    log->info("resumed from {} at step {} (log lines above for later steps were not checkpointed)", ckpt.dir.string(),
+              step);
   } else if (opt.resume) {
     log->warn("resume requested but {} has no checkpoint; starting fresh", ckpt.dir.string());
   } else if (fs::exists(fs::path(opt.out_dir) / kVqvaeInfoFile)) {
