@@ -331,6 +331,23 @@ TEST_CASE("re-calibration on command replaces the calibration only when it succe
   CHECK(rot_deg < 1.0);
 }
 
+TEST_CASE("a re-calibration leaves out, and names, a sensor absent during its still window", "[calibration]") {
+  Rig rig = make_rig(52);
+  Calibrator cal(CalibrationConfig{}, 30);
+  int64_t k = 0;
+  const auto first = calibrate(cal, rig, CalibrationConfig::identity_pose(), k);
+  REQUIRE(first.outcome == Calibrator::Outcome::kCalibrated);
+  CHECK(first.message.find("no longer calibrated") == std::string::npos);
+  CHECK(cal.calibration().calibrated_mask() == core::kAllImus);
+  Rig pocket_out = rig;
+  pocket_out.worn = core::kAllImus & ~(1u << core::index_of(core::ImuLocation::RP));
+  const auto again = calibrate(cal, pocket_out, CalibrationConfig::identity_pose(), k);
+  REQUIRE(again.outcome == Calibrator::Outcome::kCalibrated);
+  CHECK_FALSE(cal.calibration().calibrated(core::ImuLocation::RP));
+  CHECK(cal.calibration().calibrated(core::ImuLocation::LP));
+  CHECK(again.message.find("no longer calibrated (absent during the still window): RP") != std::string::npos);
+}
+
 TEST_CASE("applying a frame honours presence, calibration and the enabled set", "[calibration]") {
   Rig rig = make_rig(61);
   Calibrator cal(CalibrationConfig{}, 30);

@@ -255,6 +255,13 @@ Calibrator::Event Calibrator::feed(const ResampledFrame& f) {
       ev.message = "calibration failed: " + res.error;
       return ev;
     }
+    // A sensor absent during the still window has no mounting against the new world: it is left out until
+    // the next calibration, and the event names it, since it was calibrated before.
+    std::string dropped;
+    for (int i = 0; i < core::kNumImuLocations; ++i) {
+      const auto loc = static_cast<core::ImuLocation>(i);
+      if (calibration_.calibrated(loc) && !res.calibration->calibrated(loc)) dropped.append(" ").append(loc_code(i));
+    }
     calibration_ = *res.calibration;
     ev.outcome = Outcome::kCalibrated;
     ev.message = "calibrated";
@@ -263,6 +270,9 @@ Calibrator::Event Calibrator::feed(const ResampledFrame& f) {
     }
     ev.message += "; heading from " + loc_code(core::index_of(*calibration_.heading_sensor())) + ", " +
                   std::to_string(deg(calibration_.heading_rad())) + " deg";
+    if (!dropped.empty()) {
+      ev.message += "; no longer calibrated (absent during the still window):" + dropped;
+    }
     return ev;
   }
   if (frames_waited_ >= timeout_frames_) {
