@@ -18,20 +18,33 @@ namespace ego4o::daemon {
 
 namespace {
 
-// Shared objects actually mapped into this process whose name mentions BLAS or LAPACK: the
+// Shared objects actually mapped into this process whose file name contains one of `keys`: the
 // libblas.so.3 alternative decides at run time whether OpenBLAS or the slow reference BLAS runs.
-std::vector<std::string> loaded_blas_libraries() {
-  std::vector<std::string> libs;
+std::vector<std::string> loaded_libraries(std::vector<std::string> keys) {
+  struct Query {
+    std::vector<std::string> keys, found;
+  } q{std::move(keys), {}};
   dl_iterate_phdr(
       [](dl_phdr_info* info, size_t, void* data) {
-        std::string name = info->dlpi_name ? info->dlpi_name : "";
-        if (name.find("blas") != std::string::npos || name.find("lapack") != std::string::npos) {
-          static_cast<std::vector<std::string>*>(data)->push_back(name);
+        auto* q = static_cast<Query*>(data);
+        const std::string name = info->dlpi_name ? info->dlpi_name : "";
+        const std::string file = name.substr(name.find_last_of('/') + 1);
+        for (const auto& k : q->keys) {
+          if (file.find(k) != std::string::npos) {
+            q->found.push_back(name);
+            break;
+          }
         }
         return 0;
       },
-      &libs);
-  return libs;
+      &q);
+  return q.found;
+}
+
+std::string joined(const std::vector<std::string>& v) {
+  std::string s;
+  for (const auto& x : v) s += (s.empty() ? "" : ", ") + x;
+  return s.empty() ? "none mapped" : s;
 }
 
 std::string env_or(const char* name, const char* fallback) {
@@ -46,16 +59,14 @@ int run_doctor(int threads) {
   (void)torch::mm(a, a).sum().item<float>();
 
   std::cout << "ego4o " << kVersion << "\n";
-  std::cout << "libtorch:        " << TORCH_VERSION << "\n";
+  // The headers' version is upstream's (Debian's 1.13.1 package ships 1.13.0 headers and sonames).
+  std::cout << "libtorch:        " << TORCH_VERSION << " (headers); loaded "
+            << joined(loaded_libraries({"libtorch_cpu"})) << "\n";
   const std::string cfg = at::show_config();
   const auto pos = cfg.find("BLAS_INFO=");
   std::cout << "BLAS (build):    "
             << (pos == std::string::npos ? "unknown" : cfg.substr(pos + 10, cfg.find(',', pos) - pos - 10)) << "\n";
-  const auto libs = loaded_blas_libraries();
-  std::cout << "BLAS (loaded):   ";
-  if (libs.empty()) std::cout << "none mapped";
-  for (size_t i = 0; i < libs.size(); ++i) std::cout << (i ? ", " : "") << libs[i];
-  std::cout << "\n";
+  std::cout << "BLAS (loaded):   " << joined(loaded_libraries({"blas", "lapack"})) << "\n";
   std::cout << "threads:         intra-op " << at::get_num_threads() << ", inter-op " << at::get_num_interop_threads()
             << ", hardware " << std::thread::hardware_concurrency() << "\n";
   std::cout << "thread env:      OMP_NUM_THREADS=" << env_or("OMP_NUM_THREADS", "(unset)")

@@ -55,6 +55,15 @@ int main(int argc, char** argv) {
   }
   try {
     app.parse(argc, argv);
+  } catch (const CLI::RequiredError& e) {
+    // CLI11 checks required options before unexpected ones, so `serve --confg FILE` would say "--config is
+    // required": the misspelling is the better answer.
+    const auto extras = app.remaining(true);
+    if (extras.empty()) return app.exit(e) == 0 ? 0 : 2;
+    std::string list;
+    for (const auto& x : extras) list += " " + x;
+    std::cerr << "ego4o: unexpected arguments:" << list << " (the command's --help lists its options)\n";
+    return 2;
   } catch (const CLI::ParseError& e) {
     // --help and --version exit 0; every usage error exits 2 (CLI11's own codes, 105-109, mean nothing to a
     // shell script), after CLI11's message.

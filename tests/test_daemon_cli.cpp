@@ -172,6 +172,12 @@ TEST_CASE("ego4o control sends one command and prints the reply; usage errors ex
   Child typo2({kExe, "dataset", "biuld"}, (dir / "typo2.out").string(), (dir / "typo2.err").string());
   REQUIRE(typo2.wait(10.0) == std::optional<int>(2));
   CHECK_THAT(test::read_text(dir / "typo2.err"), Catch::Contains("unknown command 'biuld' (ego4o dataset --help"));
+  // A misspelt required option is named, not reported as the missing one.
+  Child typo3({kExe, "serve", "--confg", "configs/test-serve.yaml"}, (dir / "typo3.out").string(),
+              (dir / "typo3.err").string());
+  REQUIRE(typo3.wait(10.0) == std::optional<int>(2));
+  CHECK_THAT(test::read_text(dir / "typo3.err"), Catch::Contains("unexpected arguments: --confg"));
+  CHECK_THAT(test::read_text(dir / "typo3.err"), !Catch::Contains("is required"));
 }
 
 TEST_CASE("startup errors exit 1 and name the key or the endpoint", "[daemon][integration][cli]") {
