@@ -89,6 +89,7 @@ TEST_CASE("each command reaches the handler and is answered with its id and the 
   rep = handle(d, r);
   CHECK(rep.ok());
   CHECK(rep.status().enabled_sensors() == 0b00110);  // the status after the command
+  CHECK(rep.status().seq() == 0);                    // a reply's status is not on the status topic
   r.mutable_status();
   CHECK(handle(d, r).ok());
   r.mutable_shutdown();

@@ -302,13 +302,57 @@ TEST_CASE("a stuck subscriber never blocks the daemon; nodrop makes its drops co
     if (nodrop) {
       CHECK(c.refused > 0);  // counted: the stuck subscriber's HWM refused sends for everyone
       CHECK(poses.size() < c.sent[0]);
-      CHECK(poses.size() + c.refused >= c.sent[0]);  // every pose not received is a counted refusal
+      CHECK(poses.size() + c.refused + c.queue_drops >= c.sent[0]);  // every pose not received is counted
     } else {
       CHECK(c.refused == 0);  // ZeroMQ dropped for the stuck one only, invisibly to the daemon
       CHECK(gaps == 0);
       CHECK(poses.size() == c.sent[0]);
     }
   }
+}
+
+TEST_CASE("messages the publisher queue drops leave seq gaps, and events are never among them",
+          "[daemon][integration]") {
+  const std::string ep = fmt::format("ipc:///tmp/ego4o-test-robust-queue-{}.ipc", ::getpid());
+  zmq::context_t ctx(1);
+  // The simulated wearer as fast as the pipeline runs (speed 0) into a 16-message publisher queue: poses and
+  // IMU frames come faster than the publisher thread sends them, so the queue drops the oldest.
+  const std::string yaml = fmt::format(
+      "log_level: warn\n"
+      "model:\n  kind: kinematic\n"
+      "stream:\n  calibration:\n    window_s: 1.0\n"
+      "publish:\n"
+      "  pub_endpoint: {}\n"
+      "  control_endpoint: {}-ctl\n"
+      "  send_hwm: 1000000\n"
+      "  queue_capacity: 16\n"
+      "  publish_imu: true\n"
+      "  wait_for_subscribers: 2  # pose and event, one client\n"
+      "imu:\n  - driver: sim\n    options:\n      speed: 0\n      duration_s: 120\n",
+      ep, ep);
+  DaemonThread d(DaemonThread::options(yaml, false));
+  Subscriber sub(ctx, ep, {"pose", "event"}, 1000000);
+  REQUIRE(d.wait_done(120.0));
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  sub.stop();
+  const auto c = d.rt().publisher_counters();
+  CHECK(d.result().exit_code == 0);
+  REQUIRE(c.queue_drops > 0);  // the case under test happened
+  CHECK(c.event_queue_drops == 0);
+  // Poses: the numbers missing are the queue's drops (ZeroMQ's HWM is far away), and show as gaps; the queue
+  // drops the oldest, so the last pose numbered arrives.
+  const auto poses = sub.decoded<v1::Pose>("pose");
+  REQUIRE(poses.size() > 10);
+  for (size_t i = 1; i < poses.size(); ++i) REQUIRE(poses[i].seq() > poses[i - 1].seq());
+  const uint64_t missing = c.sent[0] - poses.size();
+  CHECK(missing > 0);
+  CHECK(missing <= c.queue_drops);
+  CHECK(poses.back().seq() == c.sent[0] - 1);
+  // Events (calibration, sensors connected, shutdown): all of them, contiguous from 0.
+  const auto events = sub.decoded<v1::Event>("event");
+  REQUIRE(events.size() == c.sent[3]);
+  for (size_t i = 0; i < events.size(); ++i) CHECK(events[i].seq() == i);
+  CHECK(events.back().kind() == v1::EVENT_KIND_SHUTDOWN);
 }
 
 TEST_CASE("two drivers claiming one location are refused at startup, naming both", "[daemon][integration]") {

@@ -3,6 +3,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <mutex>
 #include <set>
 #include <thread>
 
@@ -232,6 +233,33 @@ TEST_CASE("host stamp jitter stays within 0.45 periods and keeps each sensor's s
     CHECK(h[k].device_t_ns == nominal);  // the device clock itself is exact
   }
   CHECK(any_off);
+}
+
+TEST_CASE("in real time no host stamp is later than the sample's delivery") {
+  // The stamp error goes both ways; delivered at its nominal time, a sample stamped ahead of the clock read
+  // as a negative latency in the daemon's status. Live, the stamps are shifted back by the largest error.
+  struct ArrivalSink final : drivers::SampleSink {
+    std::mutex m;
+    std::vector<std::pair<int64_t, int64_t>> stamp_arrival_ns;
+    void push_imu(const stream::ImuSample& s) override {
+      const int64_t now = core::now_ns();
+      std::lock_guard lock(m);
+      stamp_arrival_ns.emplace_back(s.host_t_ns, now);
+    }
+    void push_frame(const stream::CameraFrame&) override {}
+    void push_event(const drivers::DriverEvent&) override {}
+  };
+  auto c = quiet(100, 0.3);
+  c.speed = 1;
+  c.timestamp_jitter_ms = 50.0;  // clamped to 0.45 periods, both ways
+  ArrivalSink sink;
+  auto src = sim::make_sim_source(c);
+  REQUIRE(src->live_stamps());
+  src->start(sink);
+  while (!src->finished()) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  src->stop();
+  REQUIRE(sink.stamp_arrival_ns.size() == 150);
+  for (const auto& [stamp, arrival] : sink.stamp_arrival_ns) CHECK(stamp <= arrival);
 }
 
 TEST_CASE("free-acceleration output and a device world with a yaw") {

@@ -28,7 +28,8 @@ Publisher::Publisher(zmq::context_t& ctx, PublisherOptions opt, StatusFn make_st
     : s_(std::make_unique<Socket>(ctx)),
       opt_(std::move(opt)),
       make_status_(std::move(make_status)),
-      queue_(opt_.queue_capacity, opt_.lossless ? stream::Overflow::kBlock : stream::Overflow::kDropOldest) {
+      queue_(opt_.queue_capacity, opt_.lossless ? stream::Overflow::kBlock : stream::Overflow::kDropOldest),
+      events_(opt_.event_queue_capacity, opt_.lossless ? stream::Overflow::kBlock : stream::Overflow::kDropOldest) {
   for (auto& s : sent_) s.store(0);
   for (auto& s : delivered_) s.store(0);
   auto& x = s_->xpub;
@@ -54,17 +55,27 @@ void Publisher::start() {
       spdlog::error("publisher thread failed: {}", e.what());
       failed_.store(true, std::memory_order_release);
       queue_.close();  // a blocking (deterministic) producer must not wait forever for this thread
+      events_.close();
     }
   });
 }
 
 void Publisher::open() { open_.store(true); }
 
-void Publisher::push(OutMessage m) { queue_.push(std::move(m)); }
+void Publisher::push(OutMessage m) {
+  const int topic = std::holds_alternative<v1::Pose>(m)       ? kPose
+                    : std::holds_alternative<v1::ImuFrame>(m) ? kImu
+                                                              : kEvent;
+  std::lock_guard lock(push_mu_);
+  const uint64_t seq = sent_[topic].fetch_add(1, std::memory_order_relaxed);
+  std::visit([seq](auto& msg) { msg.set_seq(seq); }, m);
+  (topic == kEvent ? events_ : queue_).push(std::move(m));
+}
 
 void Publisher::stop() {
   open_.store(true);
   queue_.close();
+  events_.close();
   if (thread_.joinable()) thread_.join();
   if (s_) s_->xpub.close();
 }
@@ -107,8 +118,6 @@ void Publisher::publish(OutMessage& m) {
         int topic = kEvent;
         if constexpr (std::is_same_v<T, v1::Pose>) topic = kPose;
         if constexpr (std::is_same_v<T, v1::ImuFrame>) topic = kImu;
-        // seq counts messages offered on the topic, so a refused send shows as a gap to subscribers.
-        msg.set_seq(sent_[topic].fetch_add(1, std::memory_order_relaxed));
         if constexpr (std::is_same_v<T, v1::Pose>) {
           const int64_t now = core::now_ns();
           msg.set_publish_t_ns(now);
@@ -149,12 +158,13 @@ void Publisher::run(std::stop_token) {
       next_status += period;
       if (next_status < now) next_status = now + period;  // after a stall, no burst of statuses
     }
+    while (auto e = events_.try_pop()) publish(*e);
     const auto wait = std::min<std::chrono::steady_clock::duration>(next_status - now, std::chrono::milliseconds(20));
     auto m = queue_.pop_for(wait);
     if (m) {
       publish(*m);
       while (auto more = queue_.try_pop()) publish(*more);  // a burst in one wake-up
-    } else if (queue_.finished()) {
+    } else if (queue_.finished() && events_.finished()) {
       break;
     }
   }
@@ -171,7 +181,8 @@ PublisherCounters Publisher::counters() const {
   }
   c.attempts = attempts_.load(std::memory_order_relaxed);
   c.refused = refused_.load(std::memory_order_relaxed);
-  c.queue_drops = queue_.counters().dropped;
+  c.event_queue_drops = events_.counters().dropped;
+  c.queue_drops = queue_.counters().dropped + c.event_queue_drops;
   c.subscriptions = subscriptions_.load(std::memory_order_relaxed);
   c.unsubscriptions = unsubscriptions_.load(std::memory_order_relaxed);
   return c;

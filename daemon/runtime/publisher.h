@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <thread>
 #include <variant>
@@ -28,8 +29,9 @@ struct PublisherOptions {
   int send_hwm = 1000;
   bool nodrop = false;  // ZMQ_XPUB_NODROP (see Publisher)
   int linger_ms = 100;
-  size_t queue_capacity = 4096;
-  bool lossless = false;  // the queue blocks producers instead of dropping the oldest message
+  size_t queue_capacity = 4096;        // poses and IMU frames
+  size_t event_queue_capacity = 1024;  // events, queued apart so that a pose backlog never drops them
+  bool lossless = false;               // the queues block producers instead of dropping the oldest message
   double status_period_s = 1.0;
   bool record_latency = true;  // Pose.t_ns is on this machine's steady clock (not a replay or virtual clock)
 };
@@ -39,16 +41,19 @@ struct PublisherCounters {
   uint64_t delivered[4] = {0, 0, 0, 0};  // per topic: accepted by the socket (sent minus refused)
   uint64_t attempts = 0;                 // messages offered to the socket
   uint64_t refused = 0;                  // sends that failed (EAGAIN with ZMQ_DONTWAIT): Status.publish_drops
-  uint64_t queue_drops = 0;              // dropped by the publisher queue's drop-oldest policy
+  uint64_t queue_drops = 0;              // dropped by the publisher queues' drop-oldest policy (both queues)
+  uint64_t event_queue_drops = 0;        // of those, events (1024 queued unsent: the publisher is stuck)
   uint64_t subscriptions = 0;            // subscribe messages seen on the XPUB socket
   uint64_t unsubscriptions = 0;
 };
 
-// Threads hand messages over through push() (a BoundedQueue: drop-oldest counted, or blocking when
-// lossless); the publisher thread assigns the per-topic seq (+1 per message, from 0), stamps
-// Pose.publish_t_ns, records the sample->publish latency, and sends two frames (topic, payload)
-// with ZMQ_DONTWAIT. Every status_period_s it also asks `make_status` for a Status (with the
-// period closed: rates and latency percentiles over that period) and publishes it.
+// Threads hand messages over through push(), which assigns the per-topic seq (+1 per message, from 0)
+// as it queues the message, so a message the queue drops later still leaves its gap. Poses and IMU
+// frames share one BoundedQueue (drop-oldest counted, or blocking when lossless); events have their
+// own, so that a backlog of poses never costs an event. The publisher thread sends the queued events
+// first at each wake-up (within 20 ms), stamps Pose.publish_t_ns, records the sample->publish latency,
+// and sends two frames (topic, payload) with ZMQ_DONTWAIT. Every status_period_s it also asks `make_status` for a
+// Status (with the period closed: rates and latency percentiles over that period) and publishes it.
 //
 // Drops (docs/notes protocols.md: a PUB socket never blocks). The socket is an XPUB (a PUB that
 // also shows subscriptions, so `publish.wait_for_subscribers` can hold the start until a client is
@@ -73,13 +78,12 @@ class Publisher {
   // (what is pushed meanwhile waits in the queue). open() lets it publish; stop() opens it too.
   void start();
   void open();
-  void push(OutMessage m);
+  void push(OutMessage m);  // any thread; per-topic order is the order of the calls
   // Closes the queue: the thread publishes what is queued and one last status, then closes the
   // socket (linger_ms) and exits. Joins.
   void stop();
 
   PublisherCounters counters() const;
-  uint64_t status_seq() const { return sent_[2].load(std::memory_order_relaxed); }
   LatencyTracker& latency() { return latency_; }
   const SocketCounters& socket_counters() const { return sockets_; }
   std::string endpoint() const;
@@ -97,7 +101,9 @@ class Publisher {
   std::unique_ptr<Socket> s_;
   PublisherOptions opt_;
   StatusFn make_status_;
+  std::mutex push_mu_;  // seq and queue order agree per topic, whichever thread pushes
   stream::BoundedQueue<OutMessage> queue_;
+  stream::BoundedQueue<OutMessage> events_;
   LatencyTracker latency_;
   SocketCounters sockets_;
   std::atomic<uint64_t> sent_[4];

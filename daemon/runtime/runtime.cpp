@@ -351,8 +351,10 @@ void Runtime::begin_calibration(const std::string& why) {
   calibrator_.request();
   work_.calibration = v1::CALIBRATION_STATE_WAITING_FOR_STILLNESS;
   work_.calibration_progress = 0.0f;
+  // At start no sample has come yet: live, the host clock is the data clock; in a replay 0 says "before the data".
+  const int64_t t_ns = work_.data_t_ns != 0 ? work_.data_t_ns : (live_clock_ ? core::now_ns() : 0);
   event(
-      v1::EVENT_KIND_CALIBRATION_STARTED, work_.data_t_ns,
+      v1::EVENT_KIND_CALIBRATION_STARTED, t_ns,
       fmt::format("{}: hold the {} for {:.1f} s", why, cfg_.stream.calibration.pose, cfg_.stream.calibration.window_s));
 }
 
@@ -753,7 +755,7 @@ v1::Status Runtime::build_status(bool close_period) {
   }
 
   v1::Status st;
-  st.set_seq(publisher_->status_seq());
+  // seq stays 0 here: the publisher numbers the statuses it publishes, and one inside a control Reply is not one.
   st.set_t_ns(now);
   st.set_protocol_version(proto::kProtocolVersion);
   st.set_daemon_version(kVersion);

@@ -51,7 +51,10 @@ class SimSource final : public ImuSource {
 
  private:
   void run(std::stop_token stop, SampleSink& sink) {
-    const int64_t t0_ns = clock_->now_ns();
+    // Live, tick k is delivered at t0 + its stream time; its stamp error goes either way, and a real host
+    // stamp is never later than the sample's arrival, so the stamps are shifted back by the largest
+    // error (a transport delay). Without it a stamp in the future reads as a negative latency.
+    const int64_t t0_ns = clock_->now_ns() - (live_stamps() ? wearer_.max_stamp_error_ns() : 0);
     Pacer pacer(*clock_, cfg_.speed);
     const int64_t total = wearer_.total_ticks();
     TickOutput out;

@@ -49,6 +49,8 @@ class Wearer {
   // Tick k (call with k = 0, 1, 2, ... in order). host_t_ns of samples and events is
   // t0_ns + tick_time_ns(k) (+ stamp error); `source` names the events.
   void tick(int64_t k, int64_t t0_ns, const std::string& source, TickOutput& out);
+  // The largest stamp error either way (0.45 sample periods).
+  int64_t max_stamp_error_ns() const { return core::s_to_ns(jitter_max_s_); }
 
   const std::vector<ImuSensorInfo>& sensors() const { return sensors_; }
   const imu::ImuTracks& true_tracks() const { return truth_; }  // device rate, no noise

@@ -66,8 +66,8 @@ def main():
     poller = zmq.Poller()
     poller.register(sub, zmq.POLLIN)
 
-    poses = lost = 0
-    last_seq = None
+    poses = lost = skipped = 0
+    last_seq = last_frame = None
     last_msg = time.monotonic()
     try:
         while args.count == 0 or poses < args.count:
@@ -84,8 +84,10 @@ def main():
             if topic == b"pose":
                 p = pb.Pose.FromString(payload)
                 if last_seq is not None and p.seq != last_seq + 1:
-                    lost += max(0, p.seq - last_seq - 1)  # a gap: slow join, HWM drop, or a restart
-                last_seq = p.seq
+                    lost += max(0, p.seq - last_seq - 1)  # a gap: slow join, HWM or queue drop, or a restart
+                elif last_frame is not None and p.frame_index > last_frame + 1:
+                    skipped += p.frame_index - last_frame - 1  # never computed: the model fell behind
+                last_seq, last_frame = p.seq, p.frame_index
                 poses += 1
                 if not args.quiet:
                     r = p.root_translation_m
@@ -105,7 +107,7 @@ def main():
     finally:
         sub.close()
         ctx.term()
-    print("received {} poses, {} lost".format(poses, lost))
+    print("received {} poses, {} lost, {} frames not computed".format(poses, lost, skipped))
     return 0 if (args.count == 0 or poses >= args.count) else 1
 
 
