@@ -3,7 +3,10 @@
 
 #include <torch/torch.h>
 
+#include <Eigen/SVD>
 #include <cmath>
+#include <optional>
+#include <vector>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
@@ -19,9 +22,18 @@ constexpr int kFramesPerStep = 4;
 constexpr int kValuesPerFrame = 9;  // acc 3 + 6D rows 6, per slot (tokenizer layout)
 constexpr float kAccScale = 30.0f;  // the token holds acc / 30 (conventions.md)
 
-// Joints whose bone direction fixes their global rotation: joint -> the child it points at.
-constexpr std::array<int, core::kBodyJoints> kPrimaryChild = {-1, 4,  5,  6,  7,  8,  9,  10, 11, 12, -1,
-                                                              -1, 15, 16, 17, -1, 18, 19, 20, 21, -1, -1};
+// The rotation R that best takes the directions a_i onto b_i (least squares, Kabsch), or nullopt when they
+// do not fix it (fewer than two independent directions).
+std::optional<core::Mat3> fit_rotation(const std::vector<core::Vec3>& a, const std::vector<core::Vec3>& b) {
+  core::Mat3 M = core::Mat3::Zero();
+  for (size_t i = 0; i < a.size(); ++i) M += b[i] * a[i].transpose();
+  const Eigen::JacobiSVD<core::Mat3> svd(M, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  const auto& s = svd.singularValues();
+  if (!(s(1) > 1e-6 * s(0))) return std::nullopt;
+  core::Mat3 D = core::Mat3::Identity();
+  D(2, 2) = (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0 ? -1.0 : 1.0;
+  return core::Mat3(svd.matrixU() * D * svd.matrixV().transpose());
+}
 
 }  // namespace
 
@@ -34,19 +46,34 @@ double facing_yaw(const std::array<core::Vec3, core::kBodyJoints>& p) {
 
 std::array<core::Quat, core::kBodyJoints> local_rotations_from_joints(
     const std::array<core::Vec3, core::kBodyJoints>& p) {
+  std::array<std::vector<int>, core::kBodyJoints> children;
+  for (int j = 1; j < core::kBodyJoints; ++j) children[core::kSmplParents[j]].push_back(j);
   std::array<core::Mat3, core::kBodyJoints> G;
-  G[0] = core::rot_y(facing_yaw(p));
-  for (int j = 1; j < core::kBodyJoints; ++j) {
-    const int parent = core::kSmplParents[j];
-    const int c = kPrimaryChild[j];
-    if (c < 0) {
-      G[j] = G[parent];
-      continue;
+  // Each bone is aimed from where forward kinematics on the rest skeleton puts its joint, not from the
+  // model's position of it: the rest skeleton's shape (its pelvis and shoulder girdle) differs from the
+  // training data's, and aimed this way that difference does not carry down the limbs.
+  std::array<core::Vec3, core::kBodyJoints> fk;
+  fk[0] = p[0];
+  for (int j = 0; j < core::kBodyJoints; ++j) {
+    const core::Mat3 G_parent = j == 0 ? core::Mat3::Identity() : G[core::kSmplParents[j]];
+    std::vector<core::Vec3> rest, now;
+    for (const int c : children[j]) {
+      const core::Vec3 d = p[c] - fk[j];
+      if (d.norm() < 1e-9) continue;
+      rest.push_back(core::kSmplRestOffsets[c].normalized());
+      now.push_back(d.normalized());
     }
-    // The rest bone as the parent carries it, swung onto the predicted bone.
-    const core::Vec3 rest = G[parent] * core::kSmplRestOffsets[c];
-    const core::Vec3 now = p[c] - p[j];
-    G[j] = core::quat_to_matrix(core::quat_between(rest, now)) * G[parent];
+    if (now.empty()) {
+      G[j] = G_parent;  // a leaf: nothing to aim at
+    } else if (now.size() == 1) {
+      // One child fixes the swing only: the rest bone as the parent carries it, swung onto the predicted one.
+      G[j] = core::quat_to_matrix(core::quat_between(G_parent * rest[0], now[0])) * G_parent;
+    } else if (const auto R = fit_rotation(rest, now)) {
+      G[j] = *R;  // the pelvis (hips, spine) and the upper spine (neck, collars): the best fit to all of them
+    } else {
+      G[j] = j == 0 ? core::rot_y(facing_yaw(p)) : G_parent;
+    }
+    for (const int c : children[j]) fk[c] = fk[j] + G[j] * core::kSmplRestOffsets[c];
   }
   std::array<core::Quat, core::kBodyJoints> q;
   q[0] = core::matrix_to_quat(G[0]);

@@ -76,8 +76,13 @@ void continue_root_path(const at::Tensor& features, double heading_prev_rad, con
 // Facing yaw of a pose from hips and shoulders (HumanML3D's correct-order facing), rad; 0 = facing +Z.
 double facing_yaw(const std::array<core::Vec3, core::kBodyJoints>& p);
 
-// SMPL-22 local rotations from joint positions by swing-only inverse kinematics against the SMPL rest
-// pose (no twist: positions do not carry it); the pelvis takes the facing yaw.
+// SMPL-22 local rotations from joint positions, against the SMPL rest pose: a joint with one child turns
+// its bone onto the child by the shortest swing (no twist: positions do not carry it); the pelvis and the
+// upper spine, which have three children, take the rotation that best fits all three (Kabsch). Each bone
+// is aimed from its joint's forward-kinematics position, so a difference of shape between the rest
+// skeleton and the positions does not carry down the chain. Forward kinematics of the result on the rest
+// skeleton gives back positions made on that skeleton exactly; the model's own positions have bone
+// lengths and a shoulder girdle of their own, which no rotation reproduces (docs/PROTOCOL.md "Pose").
 std::array<core::Quat, core::kBodyJoints> local_rotations_from_joints(
     const std::array<core::Vec3, core::kBodyJoints>& p);
 

@@ -11,6 +11,7 @@
 #include "daemon/capture_estimator.h"
 #include "pipeline/capture/capture_model.h"
 #include "pipeline/core/rotation.h"
+#include "pipeline/core/skeleton.h"
 #include "pipeline/model/vqvae.h"
 #include "tests/test_encoder_support.h"
 
@@ -164,6 +165,32 @@ TEST_CASE("the incremental root path continues recover_from_ric from the previou
   }
   CHECK(max_err < 1e-5);
   CHECK((joints[3][0] - root_prev).norm() > 0.1);  // it did move: 4 frames of ~4.5 cm
+}
+
+TEST_CASE("the published rotations reproduce positions made on the rest skeleton", "[estimator]") {
+  // A pose of random local rotations (up to ~70 degrees per joint), its positions by forward kinematics;
+  // the rotations recovered from those positions must give the same positions again. The pelvis and the
+  // upper spine have three children each: fitted to one direction only, the shoulders came out ~10 cm off.
+  std::mt19937 rng(7);
+  std::normal_distribution<double> n(0.0, 0.5);
+  for (int trial = 0; trial < 20; ++trial) {
+    std::vector<core::Mat3> R_local(core::kBodyJoints);
+    for (auto& R : R_local) R = core::axis_angle_to_matrix(core::Vec3(n(rng), n(rng), n(rng)));
+    const core::Vec3 pelvis(0.3, 0.9, -1.2);
+    const auto fk = core::smpl_forward_kinematics(R_local, pelvis);
+    std::array<core::Vec3, core::kBodyJoints> p;
+    for (int j = 0; j < core::kBodyJoints; ++j) p[j] = fk.p_world_m[j];
+    const auto q = daemon::local_rotations_from_joints(p);
+    std::vector<core::Mat3> R_back(core::kBodyJoints);
+    for (int j = 0; j < core::kBodyJoints; ++j) R_back[j] = core::quat_to_matrix(q[j]);
+    const auto again = core::smpl_forward_kinematics(R_back, pelvis);
+    double max_err_m = 0.0;
+    for (int j = 0; j < core::kBodyJoints; ++j) max_err_m = std::max(max_err_m, (again.p_world_m[j] - p[j]).norm());
+    INFO("trial " << trial);
+    CHECK(max_err_m < 1e-6);
+    // The pelvis's full orientation is recovered, not just its heading.
+    CHECK((R_back[0] - R_local[0]).norm() < 1e-6);
+  }
 }
 
 TEST_CASE("the incremental estimator gives the naive one's local pose and a continuous root path", "[estimator]") {
