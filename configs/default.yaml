@@ -12,7 +12,7 @@ model:
   threads: 1               # torch intra-op threads: 1 measured fastest on 2 cores (docs/PERFORMANCE.md)
   incremental: true        # decode only what the newest frames depend on (false: the whole window per token)
   decoding: expected       # encoder logits -> decoder: expected (softmax-weighted codebook mean; measured closer
-                           # with the shipped model, docs/RESULTS.md) | argmax (the paper)
+                           # with the shipped model, docs/RESULTS.md) | argmax (conventions.md)
 
 stream:
   model_rate_hz: 30        # every sensor is resampled to this rate on one clock (a whole number); a capture

@@ -94,7 +94,9 @@ void add_eval_command(CLI::App& app, int& rc) {
   common_options(cap, *args);
   cap->add_option("--setups", args->setups, "all (24 + all five), or a list such as H,LW+RW,all");
   cap->add_option("--noise", args->noise, "Evaluate on the noise-augmented IMUs")->check(CLI::IsMember({"on", "off"}));
-  cap->add_option("--decoding", args->decoding, "Encoder codes: argmax (the paper), sample, or expected (softmax mean)")
+  cap->add_option("--decoding", args->decoding,
+                  "Encoder codes: argmax (ego4o's deterministic choice), sample (the code release's), or expected "
+                  "(softmax mean)")
       ->check(CLI::IsMember({"argmax", "sample", "expected"}));
   cap->callback([args, &rc] { rc = run_capture(*args); });
 }

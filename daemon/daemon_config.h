@@ -24,8 +24,8 @@ struct ModelSection {
   std::string kind = "kinematic";
   // Decode only the codes the newest frames depend on (capture kind; stream::EstimatorSpec::incremental).
   bool incremental = true;
-  // How the encoder's logits become decoder latents: argmax (the paper) or expected (softmax-weighted codes;
-  // the shipped model is 20-40 mm closer with it, docs/RESULTS.md).
+  // How the encoder's logits become decoder latents: argmax (conventions.md: deterministic) or expected
+  // (softmax-weighted codes; the shipped model is 20-40 mm closer with it, docs/RESULTS.md).
   std::string decoding = "expected";
 };
 

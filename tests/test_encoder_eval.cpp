@@ -66,6 +66,8 @@ TEST_CASE("evaluation of a prediction equal to the ground truth gives 0 mm", "[e
   REQUIRE(rep.mean_paper);
   CHECK(rep.mean_paper->name == "mean-24");
   CHECK(rep.mean_paper->mpjpe_mm < 1e-3);
+  CHECK(rep.mean_paper->frames == 6 * 16);  // per setup, as in each entry (it summed the 24)
+  CHECK(rep.mean_paper->windows == 6);
   REQUIRE(rep.all_five);
   CHECK(rep.all_five->name == "all");
   CHECK(rep.to_markdown().find("| mean-24 |") != std::string::npos);
@@ -121,6 +123,7 @@ TEST_CASE("joint dumps hold GT and prediction per window, little-endian float32"
   CHECK(d.header["name"] == "LW+RW");
   CHECK(d.header["mask"] == 0x6);
   CHECK(d.header["fps"] == 30.0);
+  CHECK(d.header["units"] == "m");  // as documented (docs/TRAINING.md); the frame in its own field
   CHECK(d.header["window_ids"] == nlohmann::json({0, 1, 2, 3}));
   REQUIRE(d.data.sizes() == at::IntArrayRef({4, 2, 16, 22, 3}));
   const auto gt = torch::from_blob(const_cast<float*>(ds.val.joints.data()), {4, 16, 22, 3}, torch::kFloat);
@@ -276,6 +279,16 @@ TEST_CASE("VQ-VAE reconstruction evaluation: overall and per description", "[eva
   CHECK(j.at("jitter_km_s3").get<double>() == rep.overall.jitter_km_s3);
   CHECK(j.at("latents") == "codes");
   CHECK(j.at("per_description").at("waving").at("windows") == rep.per_description[1].windows);
+  {
+    // Two descriptions with one label (another text to the model) stay apart in the JSON: "label #id".
+    auto same = ds.descriptions;
+    same[1] = same[0];
+    const auto r2 = evaluate_reconstruction(*vq.model, vq.mean, vq.std, ds.val, same, 30.0, ReconEvalOptions{});
+    const auto j2 = r2.to_json().at("per_description");
+    REQUIRE(j2.size() == 2);
+    CHECK(j2.at(same[0] + " #0").at("windows") == rep.per_description[0].windows);
+    CHECK(j2.at(same[0] + " #1").at("windows") == rep.per_description[1].windows);
+  }
 
   // The quantiser-bypass diagnostic decodes the continuous latents.
   ReconEvalOptions bypass;

@@ -123,7 +123,9 @@ PoseSummary mean_of(const std::vector<const PoseSummary*>& items, const std::str
     m.root_drift_m_per_s += s->root_drift_m_per_s / n;
     m.feature_mse += s->feature_mse / n;
   }
-  m.windows = static_cast<int64_t>(m.windows / n + 0.5);  // per setup
+  // Per setup, as in each entry: every setup sees the same windows and frames.
+  m.windows = static_cast<int64_t>(static_cast<double>(m.windows) / n + 0.5);
+  m.frames = static_cast<long>(static_cast<double>(m.frames) / n + 0.5);
   return m;
 }
 
@@ -336,9 +338,15 @@ ReconReport evaluate_reconstruction(model::VqvaeImpl& vqvae, const at::Tensor& m
   rep.frames = v.frames;
   rep.overall = summarise(all, "all windows", rep.windows);
   rep.overall.feature_mse = mse_sum / std::max<double>(1.0, static_cast<double>(windows.size()));
+  // A label can name several descriptions (the same label with another text to the model: 83 labels for 103
+  // descriptions in the shared data); as JSON keys they overwrote each other, so those get their id.
+  auto label = [&](int d) {
+    return d >= 0 && d < static_cast<int>(descriptions.size()) ? descriptions[d] : fmt::format("#{}", d);
+  };
+  std::map<std::string, int> label_uses;
+  for (const auto& kv : per_desc) ++label_uses[label(kv.first)];
   for (const auto& [d, m] : per_desc) {
-    const std::string name =
-        d >= 0 && d < static_cast<int>(descriptions.size()) ? descriptions[d] : fmt::format("#{}", d);
+    const std::string name = label_uses[label(d)] > 1 ? fmt::format("{} #{}", label(d), d) : label(d);
     auto sum = summarise(m, name, per_desc_windows[d]);
     sum.feature_mse = per_desc_mse[d] / static_cast<double>(per_desc_windows[d]);
     rep.per_description.push_back(sum);
@@ -401,7 +409,8 @@ void CaptureDumpWriter::close() {
                   {"layout",
                    "float32 little-endian, C order [windows][2][frames][22][3]; [i][0] ground truth, "
                    "[i][1] prediction"},
-                  {"units", "m, the dataset's aligned global frame (Y up)"}};
+                  {"units", "m"},
+                  {"frame", "the dataset's aligned global frame (Y up)"}};
   const auto file = (fs::path(dir_) / (name_ + ".json")).string();
   std::ofstream f(file);
   f << h.dump(2) << "\n";

@@ -97,7 +97,7 @@ struct ReconReport {
   int frames = 0;
   double seconds = 0;
   PoseSummary overall;
-  std::vector<PoseSummary> per_description;  // sorted by description id; name = the description
+  std::vector<PoseSummary> per_description;  // sorted by description id; name = its label, unique ("label #id")
   std::vector<double> codes_used;            // per part: distinct codes used / codebook size
   bool continuous_latents = false;           // decoded without the quantiser (ReconEvalOptions)
   nlohmann::json to_json() const;
@@ -110,7 +110,7 @@ ReconReport evaluate_reconstruction(model::VqvaeImpl& vqvae, const at::Tensor& m
 // Joint dumps, one pair of files per setup (for plots and external scoring):
 //   <dir>/<name>.json  {"format": "ego4o-joint-dump", "version": 1, "name": <setup>, "mask": <5-bit mask>,
 //                       "fps": 30, "windows": N, "frames": T, "joints": 22, "window_ids": [split indices],
-//                       "data": "<name>.f32", "layout": "...", "units": "m"}
+//                       "data": "<name>.f32", "layout": "...", "units": "m", "frame": "..."}
 //   <dir>/<name>.f32   float32 little-endian, C order [N][2][T][22][3]: for window i, [i][0] the ground truth,
 //                      [i][1] the prediction; aligned global frame of the dataset (Y up, metres).
 // The header is written by close() (and the destructor), so its presence and "windows" describe a complete file.

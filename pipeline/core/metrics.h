@@ -20,7 +20,8 @@ class PoseMetrics {
   double mpjpe_mm() const { return frames_ ? 1000.0 * sum_mpjpe_ / frames_ : 0.0; }
   // Similarity-Procrustes aligned per frame.
   double pa_mpjpe_mm() const { return frames_ ? 1000.0 * sum_pa_ / frames_ : 0.0; }
-  // No alignment at all: what a live user sees.
+  // No alignment beyond the window's own: an evaluation window starts both at the origin facing +Z, so this is
+  // the error a live user sees within one window (4.9 s at 148 frames), not a stream's accumulated drift.
   double global_mpjpe_mm() const { return frames_ ? 1000.0 * sum_global_ / frames_ : 0.0; }
   // Mean jerk magnitude of the global positions, km/s^3 (third difference times fps^3).
   double jitter_km_s3() const { return jerk_terms_ ? sum_jitter_ / jerk_terms_ / 1000.0 : 0.0; }
