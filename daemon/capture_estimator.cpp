@@ -176,20 +176,18 @@ std::vector<stream::PoseFrame> CaptureEstimator::push_step(const stream::TokenSt
   auto imu_a = imu.accessor<float, 4>();
   auto act_a = active.accessor<float, 3>();
   for (int s = 0; s < n; ++s) {
-    const auto& st = steps_[s];
+    stream::TokenStep st = steps_[s];
+    stream::rotate_step(st.values, R_aligned_world);
     for (int loc = 0; loc < core::kNumImuLocations; ++loc) {
       if (!(st.present & (1u << loc))) continue;
       const auto slot = st.slot(loc + 1);
       for (int k = 0; k < kFramesPerStep; ++k) {
         const float* v = slot.data() + k * kValuesPerFrame;
-        const core::Vec3 acc = kAccScale * core::Vec3(v[0], v[1], v[2]);
         const core::Mat3 R = core::from_6d_rows({v[3], v[4], v[5], v[6], v[7], v[8]});
-        const core::Vec3 a2 = R_aligned_world * acc;
-        const core::Mat3 R2 = R_aligned_world * R;
         const int f = s * kFramesPerStep + k;
-        for (int i = 0; i < 3; ++i) imu_a[0][f][loc][i] = static_cast<float>(a2[i]);
+        for (int i = 0; i < 3; ++i) imu_a[0][f][loc][i] = kAccScale * v[i];
         for (int r = 0; r < 3; ++r)
-          for (int c = 0; c < 3; ++c) imu_a[0][f][loc][3 + 3 * r + c] = static_cast<float>(R2(r, c));
+          for (int c = 0; c < 3; ++c) imu_a[0][f][loc][3 + 3 * r + c] = static_cast<float>(R(r, c));
         act_a[0][f][loc] = 1.0f;
       }
     }

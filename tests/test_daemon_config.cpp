@@ -99,7 +99,6 @@ TEST_CASE("the stream section maps onto the resampler, calibration and tokenizer
   const core::Vec3 lw_axis = k.R_world_bone_pose[core::index_of(core::ImuLocation::LW)] * core::Vec3::UnitX();
   CHECK(lw_axis.isApprox(-core::Vec3::UnitY(), 1e-9));
   CHECK(k.R_world_bone_pose[core::index_of(core::ImuLocation::H)].isIdentity(1e-12));
-  CHECK(runtime::tokenizer_config(c).window_tokens == 8);
   const auto s = runtime::estimator_spec(c);
   CHECK(s.kind == "kinematic");  // the default of a config that names no model kind
   CHECK(s.frame_rate_hz == 30);

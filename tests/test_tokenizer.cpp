@@ -1,4 +1,4 @@
-// Tokenizer: 36-float slot layout, masking of absent slots, changing active sets, window layout, alignment seam.
+// Tokenizer: 36-float slot layout, masking of absent slots, changing active sets, the frame grid, alignment.
 #include <catch2/catch.hpp>
 
 #include <cmath>
@@ -74,7 +74,6 @@ TEST_CASE("a token step is 6 slots x 4 frames x (acc/30, first two rows of R), f
       CHECK(v[8] == Approx(R(1, 2)).margin(1e-6));
     }
   }
-  CHECK(tok.window().size() == 1);
 }
 
 TEST_CASE("an absent sensor's slot is all zeros whatever its input held", "[tokenizer]") {
@@ -95,52 +94,24 @@ TEST_CASE("an absent sensor's slot is all zeros whatever its input held", "[toke
   CHECK_FALSE(slot_is_zero(*s, 4));
 }
 
-TEST_CASE("the active set may change between steps; the window keeps each step's mask", "[tokenizer]") {
-  TokenizerConfig cfg;
-  cfg.window_tokens = 4;
-  Tokenizer tok(cfg);
+TEST_CASE("the active set may change between steps; each step keeps its own mask", "[tokenizer]") {
+  Tokenizer tok;
   const std::vector<core::ImuMask> sets = {core::kAllImus, 0b10001, 0, 0b00110, core::kAllImus};
+  std::vector<TokenStep> steps;
   for (size_t st = 0; st < sets.size(); ++st) {
-    for (int f = 0; f < 4; ++f) tok.push(frame(static_cast<int64_t>(st) * 4 + f, sets[st]));
+    for (int f = 0; f < 4; ++f) {
+      if (auto s = tok.push(frame(static_cast<int64_t>(st) * 4 + f, sets[st]))) steps.push_back(*s);
+    }
   }
-  const TokenWindow& w = tok.window();
-  REQUIRE(w.full());
-  CHECK(w.contiguous());
-  CHECK(w.step(0).step == 1);  // the oldest (step 0) fell out
-  CHECK(w.present_masks() == std::vector<core::ImuMask>{0b10001, 0, 0b00110, core::kAllImus});
-  for (int i = 0; i < w.size(); ++i) {
+  REQUIRE(steps.size() == sets.size());
+  for (size_t i = 0; i < steps.size(); ++i) {
+    CHECK(steps[i].step == static_cast<int64_t>(i));
+    CHECK(steps[i].present == sets[i]);
     for (int loc = 0; loc < core::kNumImuLocations; ++loc) {
-      const bool present = w.step(i).present & (1u << loc);
-      CHECK(slot_is_zero(w.step(i), loc + 1) == !present);
+      const bool present = steps[i].present & (1u << loc);
+      CHECK(slot_is_zero(steps[i], loc + 1) == !present);
     }
   }
-}
-
-TEST_CASE("the model input is [N steps][6 slots][36], oldest first, zero-padded at the front", "[tokenizer]") {
-  Tokenizer tok;  // default: 37 steps
-  CHECK(tok.window().capacity() == 37);
-  for (int64_t k = 0; k < 40; ++k) tok.push(frame(k));  // 10 steps
-  const TokenWindow& w = tok.window();
-  CHECK(w.size() == 10);
-  CHECK_FALSE(w.full());
-  std::vector<float> in(37 * 216, -1.0f);
-  CHECK(w.copy_model_input(in) == 10);
-  for (size_t i = 0; i < 27 * 216; ++i) REQUIRE(in[i] == 0.0f);
-  for (int i = 0; i < 10; ++i) {
-    for (int s = 0; s < 6; ++s) {
-      for (int j = 0; j < 36; ++j)
-        REQUIRE(in[(static_cast<size_t>(27 + i) * 6 + s) * 36 + j] == w.step(i).values[s * 36 + j]);
-    }
-  }
-  const auto masks = w.present_masks();
-  CHECK(masks[26] == 0);
-  CHECK(masks[27] == core::kAllImus);
-  std::vector<float> wrong(100);
-  CHECK_THROWS_AS(w.copy_model_input(wrong), std::invalid_argument);
-  for (int64_t k = 40; k < 4 * 50; ++k) tok.push(frame(k));
-  CHECK(w.full());
-  CHECK(w.step(0).step == 50 - 37);
-  CHECK(w.newest().step == 49);
 }
 
 TEST_CASE("steps follow the frame grid; skipped frames drop the partial step", "[tokenizer]") {
@@ -156,25 +127,31 @@ TEST_CASE("steps follow the frame grid; skipped frames drop the partial step", "
   REQUIRE(s);
   CHECK(s->step == 4);
   for (int64_t k = 28; k < 32; ++k) s = tok.push(frame(k));
-  CHECK(s->step == 7);
-  CHECK_FALSE(tok.window().contiguous());  // steps 4 and 7: the daemon can tell
+  CHECK(s->step == 7);  // steps 4 and 7: the estimator sees the hole in the step numbers
+  // reset() drops a partial step.
+  CHECK_FALSE(tok.push(frame(32)));
   tok.reset();
-  CHECK(tok.window().size() == 0);
+  for (int64_t k = 33; k < 36; ++k) CHECK_FALSE(tok.push(frame(k)));
+  for (int64_t k = 36; k < 40; ++k) s = tok.push(frame(k));
+  REQUIRE(s);
+  CHECK(s->step == 9);
 }
 
-TEST_CASE("the alignment seam rotates accelerations and bone rotations of present slots only", "[tokenizer]") {
-  TokenizerConfig cfg;
-  cfg.window_tokens = 2;
-  Tokenizer tok(cfg);
-  for (int64_t k = 0; k < 8; ++k) tok.push(frame(k, 0b01011));
+TEST_CASE("the alignment rotates accelerations and bone rotations of present slots only", "[tokenizer]") {
+  Tokenizer tok;
+  std::vector<TokenStep> steps;
+  for (int64_t k = 0; k < 8; ++k) {
+    if (auto s = tok.push(frame(k, 0b01011))) steps.push_back(*s);
+  }
+  REQUIRE(steps.size() == 2);
   const Mat3 R_align = core::rot_y(kPi / 2) * core::rot_x(0.1);
-  const auto plain = tok.window().model_input();
-  const auto aligned = tok.window().model_input(R_align);
   for (int st = 0; st < 2; ++st) {
+    auto aligned = steps[st].values;
+    rotate_step(aligned, R_align);
     for (int loc = 0; loc < core::kNumImuLocations; ++loc) {
       const int slot = loc + 1;
       for (int f = 0; f < 4; ++f) {
-        const size_t base = (static_cast<size_t>(st) * 6 + slot) * 36 + f * 9;
+        const size_t base = static_cast<size_t>(slot) * 36 + f * 9;
         if (!(0b01011 & (1u << loc))) {
           for (int j = 0; j < 9; ++j) REQUIRE(aligned[base + j] == 0.0f);
           continue;
@@ -186,8 +163,10 @@ TEST_CASE("the alignment seam rotates accelerations and bone rotations of presen
         for (int i = 0; i < 6; ++i) CHECK(aligned[base + 3 + i] == Approx(r[i]).margin(1e-5));
       }
     }
+    for (int j = 0; j < 36; ++j) CHECK(aligned[j] == 0.0f);  // root slot
+    CHECK(aligned != steps[st].values);
+    auto same = steps[st].values;
+    rotate_step(same, Mat3::Identity());
+    for (size_t j = 0; j < same.size(); ++j) CHECK(same[j] == Approx(steps[st].values[j]).margin(1e-6));
   }
-  for (int j = 0; j < 36; ++j) CHECK(aligned[j] == 0.0f);  // root slot
-  CHECK(plain != aligned);
-  CHECK(tok.window().model_input(Mat3::Identity()) == plain);
 }

@@ -71,9 +71,10 @@ stream::CalibrationConfig calibration_config(const daemon::DaemonConfig& c) {
   return cal;
 }
 
-stream::TokenizerConfig tokenizer_config(const daemon::DaemonConfig& c) {
+// Nothing in it is a daemon key: the token layout and scale are the model's (conventions.md "Tokens"); the
+// window length is the estimator's (stream.window_tokens, estimator_spec).
+stream::TokenizerConfig tokenizer_config(const daemon::DaemonConfig&) {
   stream::TokenizerConfig t;
-  t.window_tokens = c.stream.window_tokens;
   t.validate();
   return t;
 }

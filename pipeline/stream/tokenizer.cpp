@@ -1,4 +1,4 @@
-// Tokenizer and TokenWindow: masking, the 36-float slot layout, and the alignment rotation.
+// Tokenizer: masking, the 36-float slot layout, and the alignment rotation.
 #include "pipeline/stream/tokenizer.h"
 
 #include <algorithm>
@@ -17,7 +17,6 @@ int64_t floor_mod(int64_t a, int64_t b) {
 }  // namespace
 
 void TokenizerConfig::validate() const {
-  if (window_tokens < 1) throw std::invalid_argument("TokenizerConfig.window_tokens: must be >= 1");
   if (!(acc_scale > 0.0)) throw std::invalid_argument("TokenizerConfig.acc_scale: must be > 0");
 }
 
@@ -41,58 +40,9 @@ void rotate_step(std::span<float, kStepValues> values, const core::Mat3& R) {
   }
 }
 
-TokenWindow::TokenWindow(int capacity) : capacity_(capacity) {
-  if (capacity < 1) throw std::invalid_argument("TokenWindow: capacity must be >= 1");
-}
+Tokenizer::Tokenizer(TokenizerConfig cfg) : cfg_(cfg) { cfg_.validate(); }
 
-void TokenWindow::push(const TokenStep& s) {
-  steps_.push_back(s);
-  while (size() > capacity_) steps_.pop_front();
-}
-
-bool TokenWindow::contiguous() const {
-  for (size_t i = 1; i < steps_.size(); ++i) {
-    if (steps_[i].step != steps_[i - 1].step + 1) return false;
-  }
-  return true;
-}
-
-int TokenWindow::copy_model_input(std::span<float> out, const core::Mat3& R_aligned_world) const {
-  const size_t need = static_cast<size_t>(capacity_) * kStepValues;
-  if (out.size() != need) {
-    throw std::invalid_argument("TokenWindow::copy_model_input: buffer holds " + std::to_string(out.size()) +
-                                " floats, need " + std::to_string(need));
-  }
-  const int missing = capacity_ - size();
-  std::fill(out.begin(), out.begin() + static_cast<std::ptrdiff_t>(missing) * kStepValues, 0.0f);
-  const bool rotate = !R_aligned_world.isIdentity(0.0);
-  for (int i = 0; i < size(); ++i) {
-    std::span<float, kStepValues> dst(out.data() + static_cast<size_t>(missing + i) * kStepValues, kStepValues);
-    std::copy(steps_[i].values.begin(), steps_[i].values.end(), dst.begin());
-    if (rotate) rotate_step(dst, R_aligned_world);
-  }
-  return size();
-}
-
-std::vector<float> TokenWindow::model_input(const core::Mat3& R_aligned_world) const {
-  std::vector<float> v(static_cast<size_t>(capacity_) * kStepValues);
-  copy_model_input(v, R_aligned_world);
-  return v;
-}
-
-std::vector<core::ImuMask> TokenWindow::present_masks() const {
-  std::vector<core::ImuMask> m(capacity_, 0);
-  const int missing = capacity_ - size();
-  for (int i = 0; i < size(); ++i) m[missing + i] = steps_[i].present;
-  return m;
-}
-
-Tokenizer::Tokenizer(TokenizerConfig cfg) : cfg_(cfg), window_((cfg.validate(), cfg.window_tokens)) {}
-
-void Tokenizer::reset() {
-  pending_count_ = 0;
-  window_.clear();
-}
+void Tokenizer::reset() { pending_count_ = 0; }
 
 std::optional<TokenStep> Tokenizer::push(const CalibratedFrame& f) {
   ++stats_.frames;
@@ -132,7 +82,6 @@ std::optional<TokenStep> Tokenizer::push(const CalibratedFrame& f) {
     }
   }
   ++stats_.steps;
-  window_.push(out);
   return out;
 }
 

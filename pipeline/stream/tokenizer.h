@@ -1,12 +1,10 @@
-// IMU tokens: every 4 calibrated frames -> one 36-float token per slot, and the model's sliding window.
+// IMU tokens: every 4 calibrated frames -> one 36-float token per slot.
 #pragma once
 
 #include <array>
 #include <cstdint>
-#include <deque>
 #include <optional>
 #include <span>
-#include <vector>
 
 #include "pipeline/core/imu_location.h"
 #include "pipeline/core/rotation.h"
@@ -25,7 +23,6 @@ constexpr int kTokenValues = kFramesPerToken * kValuesPerFrame;  // 36
 constexpr int kStepValues = core::kNumSlots * kTokenValues;      // 216: one step, all slots
 
 struct TokenizerConfig {
-  int window_tokens = 37;         // 148 frames = 4.93 s at 30 Hz (conventions.md "Windows")
   double acc_scale = 1.0 / 30.0;  // conventions.md "IMUs": the encoder input divides by 30
   void validate() const;          // throws std::invalid_argument naming the field
 };
@@ -49,42 +46,10 @@ struct TokenStep {
 
 // Rotates a step's IMU values into another world frame: acc' = R acc and R_world_bone' = R R_world_bone
 // (the 6D rows are completed to a matrix by the cross product first). Zero slots stay zero.
-// This is the per-window alignment's operation on IMU inputs (conventions.md "Windows").
+// This is the per-window alignment's operation on IMU inputs (conventions.md "Windows"): the model was
+// trained on windows turned so that the body faced +Z at their first frame, and the estimator turns
+// each live window the same way.
 void rotate_step(std::span<float, kStepValues> values, const core::Mat3& R_new_world);
-
-// The last N steps, oldest first, in the layout the model takes: [N steps][6 slots][36] floats.
-//
-// Alignment seam: the model was trained on windows aligned to their first frame (root at x = z = 0,
-// first-frame facing to +Z; conventions.md "Windows"), with the same yaw applied to the IMU inputs.
-// At run time the stored values are in the calibrated model world, where the subject faced +Z at
-// calibration. copy_model_input() takes the rotation R_aligned_world that the caller chooses per
-// window (identity: trust the calibration heading; or the yaw that takes the window's first-frame
-// facing, e.g. from the previous prediction's root, to +Z); the daemon issue decides which.
-class TokenWindow {
- public:
-  explicit TokenWindow(int capacity = 37);
-
-  void push(const TokenStep& s);
-  void clear() { steps_.clear(); }
-  int size() const { return static_cast<int>(steps_.size()); }
-  int capacity() const { return capacity_; }
-  bool full() const { return size() == capacity_; }
-  const TokenStep& step(int i) const { return steps_[i]; }  // 0 = oldest
-  const TokenStep& newest() const { return steps_.back(); }
-  // True when the steps follow one another with no step missing (frames skipped upstream break it).
-  bool contiguous() const;
-
-  // Writes capacity() * 216 floats. When the window is not full yet, the missing (oldest) steps at
-  // the front are zeros with present mask 0. Returns the number of real steps.
-  int copy_model_input(std::span<float> out, const core::Mat3& R_aligned_world = core::Mat3::Identity()) const;
-  std::vector<float> model_input(const core::Mat3& R_aligned_world = core::Mat3::Identity()) const;
-  // Per step, aligned with copy_model_input (0 for missing steps).
-  std::vector<core::ImuMask> present_masks() const;
-
- private:
-  int capacity_;
-  std::deque<TokenStep> steps_;
-};
 
 struct TokenizerStats {
   uint64_t frames = 0;
@@ -100,17 +65,15 @@ class Tokenizer {
  public:
   explicit Tokenizer(TokenizerConfig cfg = {});
 
-  // Returns the finished step when `f` completes one (it has also been pushed into window()).
+  // Returns the finished step when `f` completes one.
   std::optional<TokenStep> push(const CalibratedFrame& f);
-  void reset();  // drops the partial step and the window
+  void reset();  // drops the partial step
 
-  const TokenWindow& window() const { return window_; }
   const TokenizerStats& stats() const { return stats_; }
   const TokenizerConfig& config() const { return cfg_; }
 
  private:
   TokenizerConfig cfg_;
-  TokenWindow window_;
   std::array<CalibratedFrame, kFramesPerToken> pending_{};
   int pending_count_ = 0;
   int64_t pending_step_ = 0;
