@@ -13,6 +13,7 @@
 
 #include "pipeline/capture/capture_model.h"
 #include "pipeline/model/recover.h"
+#include "pipeline/model/threads.h"
 
 namespace ego4o::daemon {
 
@@ -250,7 +251,7 @@ std::vector<stream::PoseFrame> CaptureEstimator::emit(const stream::TokenStep& s
 }
 
 std::unique_ptr<stream::PoseEstimator> make_capture_estimator(const stream::EstimatorSpec& spec) {
-  torch::set_num_threads(std::max(1, spec.threads));
+  model::set_compute_threads(std::max(1, spec.threads));
   auto model = capture::load_capture_model(spec.model_dir);
   return std::make_unique<CaptureEstimator>(std::move(model), spec);
 }

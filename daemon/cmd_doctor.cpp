@@ -13,6 +13,7 @@
 #include "daemon/commands.h"
 #include "daemon/version.h"
 #include "pipeline/core/paths.h"
+#include "pipeline/model/threads.h"
 
 namespace ego4o::daemon {
 
@@ -53,7 +54,7 @@ std::string env_or(const char* name, const char* fallback) {
 }
 
 int run_doctor(int threads) {
-  if (threads > 0) torch::set_num_threads(threads);
+  if (threads > 0) model::set_compute_threads(threads);
   // A tiny matmul forces the BLAS library to load, so the list below is what really runs.
   auto a = torch::randn({64, 64});
   (void)torch::mm(a, a).sum().item<float>();
@@ -69,6 +70,11 @@ int run_doctor(int threads) {
   std::cout << "BLAS (loaded):   " << joined(loaded_libraries({"blas", "lapack"})) << "\n";
   std::cout << "threads:         intra-op " << at::get_num_threads() << ", inter-op " << at::get_num_interop_threads()
             << ", hardware " << std::thread::hardware_concurrency() << "\n";
+  const int blas = model::blas_threads();
+  std::cout << "BLAS threads:    "
+            << (blas > 0 ? std::to_string(blas) + " (OpenBLAS; the commands set it with their --threads)"
+                         : std::string("not OpenBLAS (its own setting)"))
+            << "\n";
   std::cout << "thread env:      OMP_NUM_THREADS=" << env_or("OMP_NUM_THREADS", "(unset)")
             << " OPENBLAS_NUM_THREADS=" << env_or("OPENBLAS_NUM_THREADS", "(unset)")
             << " OPENBLAS_CORETYPE=" << env_or("OPENBLAS_CORETYPE", "(unset)") << "\n";

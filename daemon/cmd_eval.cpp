@@ -10,6 +10,7 @@
 #include "pipeline/capture/capture_model.h"
 #include "pipeline/capture/imu_setups.h"
 #include "pipeline/dataset/dataset.h"
+#include "pipeline/model/threads.h"
 #include "pipeline/model/vqvae.h"
 #include "pipeline/model/vqvae_io.h"
 
@@ -37,7 +38,7 @@ void write_json(const std::string& path, const nlohmann::json& j) {
 }
 
 int run_recon(const EvalArgs& a) {
-  torch::set_num_threads(a.threads);
+  model::set_compute_threads(a.threads);
   const auto vq = model::load_vqvae(capture::find_vqvae_dir(a.model));
   const auto d = dataset::load_dataset(a.data);
   capture::ReconEvalOptions opt;
@@ -52,7 +53,7 @@ int run_recon(const EvalArgs& a) {
 }
 
 int run_capture(const EvalArgs& a) {
-  torch::set_num_threads(a.threads);
+  model::set_compute_threads(a.threads);
   auto m = capture::load_capture_model(a.model);
   const auto d = dataset::load_dataset(a.data);
   capture::CaptureEvalOptions opt;

@@ -20,6 +20,7 @@
 #include "pipeline/dataset/dataset.h"
 #include "pipeline/model/lr_schedule.h"
 #include "pipeline/model/recover.h"
+#include "pipeline/model/threads.h"
 #include "pipeline/model/train_support.h"
 #include "pipeline/model/vqvae.h"
 #include "pipeline/model/vqvae_io.h"
@@ -504,7 +505,7 @@ CaptureTrainResult train_encoder(const EncoderConfig& cfg, const model::LoadedVq
   const Checkpoint& ckpt = run.ckpt;
   const auto& log = run.log;
 
-  torch::set_num_threads(tc.threads);
+  model::set_compute_threads(tc.threads);
   torch::manual_seed(tc.seed);
   vqvae.eval();
   for (auto& p : vqvae.parameters()) p.set_requires_grad(false);  // frozen decoder (seed §6.2.2)
@@ -670,7 +671,7 @@ CaptureTrainResult train_baseline(const BaselineConfig& cfg, const dataset::Data
   const Checkpoint& ckpt = run.ckpt;
   const auto& log = run.log;
 
-  torch::set_num_threads(tc.threads);
+  model::set_compute_threads(tc.threads);
   torch::manual_seed(tc.seed);
   const auto mean = torch::from_blob(const_cast<float*>(data.mean.data()), {263}, torch::kFloat).clone();
   const auto stdv = torch::from_blob(const_cast<float*>(data.std.data()), {263}, torch::kFloat).clone();

@@ -9,7 +9,8 @@ add_library(ego4o_model STATIC
   vqvae_train.cpp
   train_support.cpp
   recover.cpp
+  threads.cpp
 )
 target_include_directories(ego4o_model PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(ego4o_model PUBLIC ego4o_core "${TORCH_LIBRARIES}" nlohmann_json::nlohmann_json spdlog::spdlog)
+target_link_libraries(ego4o_model PUBLIC ego4o_core "${TORCH_LIBRARIES}" nlohmann_json::nlohmann_json spdlog::spdlog ${CMAKE_DL_LIBS})
 target_compile_options(ego4o_model PRIVATE ${EGO4O_WARNINGS})

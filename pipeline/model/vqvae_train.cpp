@@ -12,6 +12,7 @@
 
 #include "pipeline/model/lr_schedule.h"
 #include "pipeline/model/recover.h"
+#include "pipeline/model/threads.h"
 #include "pipeline/model/train_support.h"
 #include "pipeline/model/vqvae.h"
 #include "pipeline/model/vqvae_io.h"
@@ -132,7 +133,7 @@ VqvaeTrainResult train_vqvae(const VqvaeConfig& cfg, const at::Tensor& train_in,
   };
   const nlohmann::json norm_id = {{"mean", values(mean_t)}, {"std", values(std_t)}};
 
-  torch::set_num_threads(tc.threads);
+  model::set_compute_threads(tc.threads);
   torch::manual_seed(tc.seed);
   auto model = make_vqvae(cfg);
   model->train();

@@ -27,6 +27,7 @@
 #include "pipeline/capture/train_capture.h"
 #include "pipeline/dataset/dataset.h"
 #include "pipeline/model/recover.h"
+#include "pipeline/model/threads.h"
 #include "pipeline/model/vqvae.h"
 #include "pipeline/model/vqvae_io.h"
 
@@ -94,7 +95,7 @@ model::LoadedVqvae fresh_vqvae(const std::string& config_file, const dataset::Da
 }
 
 int speed(const std::string& root) {
-  torch::set_num_threads(2);
+  model::set_compute_threads(2);
   torch::manual_seed(1);
   const auto paper = load_encoder_config(root + "/configs/model/encoder-paper.yaml");
   const auto cpu = load_encoder_config(root + "/configs/model/encoder-cpu.yaml");
@@ -174,7 +175,7 @@ int speed(const std::string& root) {
 
 // Forward and backward times of the cpu encoder at its training batch, by part of the network.
 int profile(const std::string& root, int threads, const std::string& vq_dir) {
-  torch::set_num_threads(threads);
+  model::set_compute_threads(threads);
   torch::manual_seed(1);
   auto cpu = load_encoder_config(root + "/configs/model/encoder-cpu.yaml");
   const int64_t b = cpu.train.batch;  // the baseline preset has the same batch
@@ -300,7 +301,7 @@ int eval(const std::string& ds_dir, const std::string& model_dir, bool noisy, in
     return 0;
   }
   auto m = load_capture_model(model_dir);
-  torch::set_num_threads(2);
+  model::set_compute_threads(2);
   CaptureEvalOptions o;
   o.noisy = noisy;
   o.max_windows = max_windows;
