@@ -11,6 +11,7 @@
 #include <iostream>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <random>
 #include <string>
 #include <thread>
@@ -26,6 +27,7 @@
 #include "pipeline/capture/capture_model.h"
 #include "pipeline/core/clock.h"
 #include "pipeline/core/rotation.h"
+#include "pipeline/model/threads.h"
 #include "pipeline/model/vqvae.h"
 #include "pipeline/model/vqvae_io.h"
 #include "proto/ego4o.pb.h"
@@ -43,8 +45,9 @@ struct BenchArgs {
   int threads = 1;  // 1 measured faster than 2 for both presets on this 2-core machine (docs/PERFORMANCE.md)
   int steps = 150;
   double live_s = 12.0;
-  std::string json;  // "-" = stdout
+  std::string json;  // empty with json_flag, or "-": stdout
   bool json_flag = false;
+  bool json_to_stdout() const { return json_flag && (json.empty() || json == "-"); }
 };
 
 // Nearest-rank percentiles as the daemon's status reports them (runtime::summarize_latency), and the mean.
@@ -224,7 +227,11 @@ nlohmann::json live_bench(const BenchModel& bm, const BenchArgs& a, std::string&
   sub.connect(rt->pub_endpoint());
   runtime::RunResult result;
   std::thread runner([&] { result = rt->run(a.live_s); });
-  std::vector<int64_t> lat_ns;
+  // Steady state is what a session sees: after calibration (active sensors) and once the estimator's window
+  // is full (148 frames later); the poses before it are cheaper and are reported apart.
+  const int64_t full_window_frames = static_cast<int64_t>(DaemonConfig{}.stream.window_tokens) * 4;
+  std::vector<int64_t> lat_ns, lat_steady_ns;
+  std::optional<int64_t> first_calibrated_frame;
   uint64_t poses = 0, gaps = 0, last_seq = 0;
   try {
     const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(a.live_s + 2.0);
@@ -241,6 +248,10 @@ nlohmann::json live_bench(const BenchModel& bm, const BenchArgs& a, std::string&
       last_seq = p.seq();
       ++poses;
       lat_ns.push_back(p.publish_t_ns() - p.t_ns());
+      if (p.active_sensors() != 0 && !first_calibrated_frame) first_calibrated_frame = p.frame_index();
+      if (first_calibrated_frame && p.frame_index() - *first_calibrated_frame >= full_window_frames) {
+        lat_steady_ns.push_back(p.publish_t_ns() - p.t_ns());
+      }
     }
   } catch (...) {
     rt->request_stop("bench: subscriber failed");
@@ -250,29 +261,46 @@ nlohmann::json live_bench(const BenchModel& bm, const BenchArgs& a, std::string&
   runner.join();
   if (result.exit_code != 0) throw std::runtime_error("bench: the live daemon failed (" + result.reason + ")");
   rt.reset();
-  const auto pl = runtime::summarize_latency(lat_ns, lat_ns.size());
+  const auto pl = runtime::summarize_latency(lat_steady_ns, lat_steady_ns.size());
+  const auto pa = runtime::summarize_latency(lat_ns, lat_ns.size());
   nlohmann::json j;
-  j["publish_latency_ms_p50"] = pl.p50_ms;
+  j["publish_latency_ms_p50"] = pl.p50_ms;  // steady state (see above)
   j["publish_latency_ms_p99"] = pl.p99_ms;
   j["publish_latency_ms_max"] = pl.max_ms;
+  j["publish_latency_steady_poses"] = lat_steady_ns.size();
+  j["publish_latency_all_ms_p50"] = pa.p50_ms;  // every pose, from the first one before calibration
+  j["publish_latency_all_ms_p99"] = pa.p99_ms;
   j["live_seconds"] = a.live_s;
   j["live_poses"] = poses;
   j["live_pose_rate_hz"] = a.live_s > 0 ? static_cast<double>(poses) / a.live_s : 0.0;
   j["live_seq_gaps"] = gaps;
   table += fmt::format(
       "live daemon, sim wearer (5 IMUs, 60 Hz, real time) for {:.0f} s: {} poses ({} seq gaps)\n"
-      "  publish latency (newest sample of the token -> pose published) p50 {:.2f}  p99 {:.2f}  max {:.2f} ms\n"
-      "  (poses start after the 1 s calibration hold; the 4 poses of a token share its newest sample)\n",
-      a.live_s, poses, gaps, pl.p50_ms, pl.p99_ms, pl.max_ms);
+      "  publish latency (newest sample of the token -> pose published), steady state ({} poses after\n"
+      "  calibration and a full window): p50 {:.2f}  p99 {:.2f}  max {:.2f} ms; every pose: p50 {:.2f}  p99 {:.2f} ms\n"
+      "  (poses come from the start, before calibration too; the 4 poses of a token share its newest sample;\n"
+      "  with 100 poses or fewer p99 is the maximum)\n",
+      a.live_s, poses, gaps, lat_steady_ns.size(), pl.p50_ms, pl.p99_ms, pl.max_ms, pa.p50_ms, pa.p99_ms);
+  if (lat_steady_ns.empty()) {
+    table += "  no pose reached steady state: --live-s of about 12 s or more lets the window fill after calibration\n";
+  }
   return j;
 }
 
 int run_bench_stream(const BenchArgs& a) {
-  torch::set_num_threads(a.threads);
+  // A path that cannot be written fails now, not after minutes of benchmarking.
+  std::optional<std::ofstream> json_file;
+  if (!a.json.empty() && !a.json_to_stdout()) {
+    json_file.emplace(a.json);
+    if (!*json_file) throw std::runtime_error(a.json + ": cannot write");
+  }
+  model::set_compute_threads(a.threads);
   torch::set_num_interop_threads(1);
   BenchModel bm = prepare_model(a);
   nlohmann::json out;
-  std::string table = fmt::format("ego4o bench stream: preset {}, weights {}\n", a.preset, bm.weights);
+  // --model times that directory whatever --preset says: the output must not call it the preset.
+  const std::string preset = a.model.empty() ? a.preset : "none (--model)";
+  std::string table = fmt::format("ego4o bench stream: preset {}, weights {}\n", preset, bm.weights);
   try {
     out = compute_bench(bm, a, table);
     if (a.live_s > 0) out.update(live_bench(bm, a, table));
@@ -281,21 +309,22 @@ int run_bench_stream(const BenchArgs& a) {
     throw;
   }
   if (!bm.temp.empty()) fs::remove_all(bm.temp);
-  out["preset"] = a.preset;
+  out["preset"] = preset;
   out["weights"] = bm.weights;
   out["threads"] = a.threads;
   out["torch_threads"] = torch::get_num_threads();
+  out["blas_threads"] = model::blas_threads();  // 0: not OpenBLAS
   out["peak_rss_mb"] = peak_rss_mb();
   out["hardware_concurrency"] = std::thread::hardware_concurrency();
   table += fmt::format("peak resident memory {:.0f} MB\n", out["peak_rss_mb"].get<double>());
-  if (a.json_flag && a.json.empty()) {
+  if (a.json_to_stdout()) {
     std::cout << out.dump(2) << std::endl;
   } else {
     std::cout << table;
-    if (!a.json.empty()) {
-      std::ofstream f(a.json);
-      if (!f) throw std::runtime_error(a.json + ": cannot write");
-      f << out.dump(2) << "\n";
+    if (json_file) {
+      *json_file << out.dump(2) << "\n";
+      json_file->close();
+      if (!*json_file) throw std::runtime_error(a.json + ": write failed");
     }
   }
   return 0;
@@ -315,7 +344,8 @@ void add_bench_command(CLI::App& app, int& rc) {
   cmd->add_option("--threads", a->threads, "Torch intra-op threads")->check(CLI::Range(1, 64));
   cmd->add_option("--steps", a->steps, "Timed token steps after the window has filled")->check(CLI::Range(1, 100000));
   cmd->add_option("--live-s", a->live_s, "Seconds of the live daemon run (0: skip it)")->check(CLI::Range(0.0, 3600.0));
-  auto* json = cmd->add_option("--json", a->json, "Write the results as JSON to this file (without a value: stdout)");
+  auto* json =
+      cmd->add_option("--json", a->json, "Write the results as JSON to this file (without a value, or -: stdout)");
   json->expected(0, 1);
   cmd->callback([a, &rc, json] {
     a->json_flag = json->count() > 0;
