@@ -246,6 +246,16 @@ TEST_CASE("a dataset builds, loads and passes inspection", "[dataset]") {
   CHECK(report["problems"].empty());
   CHECK(report["splits"]["train"]["windows"] == 20);
   CHECK(dataset::format_inspection(report).find("no problems") != std::string::npos);
+  CHECK(report["splits"]["train"]["max_imu_acc_mps2"].get<double>() > 0);
+  {
+    // A jump in the source (8000 m/s^2 of synthetic acceleration at one frame) is a problem of its clip.
+    auto spiky = d;
+    spiky.train.imu[0] = 8000.0f;
+    const auto r = dataset::inspect_dataset(spiky);
+    REQUIRE(r["problems"].size() == 1);
+    CHECK_THAT(r["problems"][0].get<std::string>(), Catch::Contains("IMU acceleration 8000"));
+    CHECK_THAT(r["problems"][0].get<std::string>(), Catch::Contains(d.clips[d.train.clip_id[0]].source));
+  }
 
   // Corrupt copies are refused, naming the file and the field, before anything indexes with a bad id.
   using nlohmann::json;

@@ -209,7 +209,7 @@ TEST_CASE("the same trial in two formats agrees after retargeting", "[mocap][dat
       }
     }
   }
-  SECTION("CMU 07_03, 07_05, 09_06: AMC vs the Daz BVH (a generic skeleton; frame 0 a T-pose, 1-3 blended)") {
+  SECTION("CMU 07_03, 07_05, 09_06: AMC vs the Daz BVH (a generic skeleton; frame 0 a T-pose, 1-8 blended)") {
     for (const auto& [amc_path, bvh_path] : std::vector<std::pair<std::string, std::string>>{
              {"/cmu-amc/fixtures/07/07_03.amc", "/bvh/cmu-bvh-daz/07/07_03.bvh"},
              {"/cmu-amc/fixtures/07/07_05.amc", "/bvh/cmu-bvh-daz/07/07_05.bvh"},
@@ -220,9 +220,9 @@ TEST_CASE("the same trial in two formats agrees after retargeting", "[mocap][dat
       mocap::RetargetInfo info;
       const auto daz = mocap::retarget(src, &info);
       CHECK(src.frames() == amc.frames() + 1);  // the added T-pose
-      CHECK(info.dropped_frames == 4);
-      REQUIRE(daz.frames() == amc.frames() - 3);
-      const auto s = compare(amc, daz, 3);
+      CHECK(info.dropped_frames == 9);
+      REQUIRE(daz.frames() == amc.frames() - 8);
+      const auto s = compare(amc, daz, 8);
       WARN(bvh_path << " vs AMC: root " << s.root_m * 1000 << " mm, pelvis " << s.pelvis_R << " deg, thigh R "
                     << s.thigh_R << ", thigh dir " << s.thigh_dir << ", shin dir " << s.shin_dir << ", upper arm dir "
                     << s.upper_arm_dir << ", forearm dir " << s.forearm_dir << ", head R " << s.head_R);
@@ -235,7 +235,7 @@ TEST_CASE("the same trial in two formats agrees after retargeting", "[mocap][dat
       CHECK(s.forearm_dir < 25.0);  // the Daz forearm points 17 degrees forward of the elbow at rest
       CHECK(s.head_R < 20.0);
       // The first frames kept agree as well as the rest do (the blend out of the T-pose is gone).
-      const auto first = compare(amc, daz, 3, 3);
+      const auto first = compare(amc, daz, 8, 3);
       CHECK(first.upper_arm_dir < 8.0);
       CHECK(first.thigh_dir < 15.0);
     }

@@ -19,6 +19,10 @@ namespace {
 constexpr double kMaxJointSpeed_mps = 25.0;  // fast kicks and throws peak around 15-20 m/s
 constexpr double kMaxFloorPenetration_m = 0.05;
 constexpr double kMaxBoneLengthStd_m = 0.001;  // bones are rigid (the features use one skeleton)
+// Synthetic IMU acceleration (the clean copy): punches and kicks peak at a few hundred m/s^2 on real wrists and
+// ankles, the shared data at about 100 once its bad leading frames are gone; a source glitch (a jump between
+// two frames) reads as thousands.
+constexpr double kMaxImuAcc_mps2 = 200.0;
 
 struct SplitSanity {
   long nan_values = 0;
@@ -27,6 +31,8 @@ struct SplitSanity {
   double max_bone_std_m = 0;
   std::map<int, double> clip_bone_std_m;  // worst bone, per clip
   std::map<int, double> clip_max_speed_mps;
+  double max_imu_acc_mps2 = 0;
+  std::map<int, double> clip_max_imu_acc_mps2;
 };
 
 SplitSanity check_split(const Split& s, double fps) {
@@ -59,6 +65,16 @@ SplitSanity check_split(const Split& s, double fps) {
       }
     }
     const int c = s.clip_id[w];
+    if (!s.imu.empty()) {
+      const float* imu = s.window_imu(w, false);
+      double max_acc = 0;
+      for (int64_t i = 0; i < static_cast<int64_t>(s.frames) * kImuLocations; ++i) {
+        const float* a = imu + i * kImuValues;
+        max_acc = std::max(max_acc, std::sqrt(double(a[0]) * a[0] + double(a[1]) * a[1] + double(a[2]) * a[2]));
+      }
+      r.clip_max_imu_acc_mps2[c] = std::max(r.clip_max_imu_acc_mps2[c], max_acc);
+      r.max_imu_acc_mps2 = std::max(r.max_imu_acc_mps2, max_acc);
+    }
     r.clip_bone_std_m[c] = std::max(r.clip_bone_std_m[c], worst_std);
     r.clip_max_speed_mps[c] = std::max(r.clip_max_speed_mps[c], max_speed);
     r.max_bone_std_m = std::max(r.max_bone_std_m, worst_std);
@@ -92,7 +108,8 @@ json inspect_dataset(const Dataset& d) {
               {"nan_values", s.nan_values},
               {"max_joint_speed_mps", s.max_speed_mps},
               {"min_joint_height_m", split->windows ? s.min_height_m : 0.0},
-              {"max_bone_length_std_m", s.max_bone_std_m}};
+              {"max_bone_length_std_m", s.max_bone_std_m},
+              {"max_imu_acc_mps2", s.max_imu_acc_mps2}};
     j["subjects"] = std::string(name) == "train" ? subj_train : subj_val;
     j["seconds_per_description"] = std::string(name) == "train" ? dur_train : dur_val;
     rep["splits"][name] = j;
@@ -105,6 +122,11 @@ json inspect_dataset(const Dataset& d) {
     for (const auto& [clip, v] : s.clip_max_speed_mps) {
       if (v > kMaxJointSpeed_mps) {
         problems.push_back(d.clips[clip].source + ": joint speed " + std::to_string(v) + " m/s");
+      }
+    }
+    for (const auto& [clip, v] : s.clip_max_imu_acc_mps2) {
+      if (v > kMaxImuAcc_mps2) {
+        problems.push_back(d.clips[clip].source + ": IMU acceleration " + std::to_string(v) + " m/s^2");
       }
     }
     for (const auto& [clip, v] : s.clip_bone_std_m) {
@@ -146,9 +168,11 @@ std::string format_inspection(const json& r) {
                   s["noisy_imu"].get<bool>() ? "yes" : "no");
     o << line;
     std::snprintf(line, sizeof line,
-                  "        max joint speed %.2f m/s, lowest joint %.3f m, bone length std <= %.4f mm, NaNs %ld\n",
+                  "        max joint speed %.2f m/s, lowest joint %.3f m, bone length std <= %.4f mm, NaNs %ld, "
+                  "max IMU acceleration %.0f m/s^2\n",
                   s["max_joint_speed_mps"].get<double>(), s["min_joint_height_m"].get<double>(),
-                  1000 * s["max_bone_length_std_m"].get<double>(), s["nan_values"].get<long>());
+                  1000 * s["max_bone_length_std_m"].get<double>(), s["nan_values"].get<long>(),
+                  s.value("max_imu_acc_mps2", 0.0));
     o << line;
     std::vector<std::pair<double, std::string>> durs;
     for (const auto& [k, v] : s["seconds_per_description"].items()) durs.emplace_back(v.get<double>(), k);

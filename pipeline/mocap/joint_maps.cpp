@@ -138,9 +138,12 @@ constexpr JointMap kMaps[] = {
        {"lHand"},
        {"rHand"}}},
      // Frame 0 is the T-pose the converter adds and frames 1-3 blend out of it (measured against the AMC
-     // originals 07_03, 07_05, 09_06: limb directions 35, 25, 17 degrees off, then a steady 14).
+     // originals 07_03, 07_05, 09_06: limb directions 35, 25, 17 degrees off, then a steady 14). The blend
+     // overshoots and settles over frames 4-8: the largest channel step is 5-9 degrees from frame 4 to 5 and
+     // 2-3 up to frame 8, against a steady 1-1.5 after it (02_01 ... 03_02), which the 120 Hz acceleration
+     // stencil turned into 700-850 m/s^2 at the clips' first kept frame. Frames 0-8 are dropped.
      Reference::kRest,
-     4},
+     9},
     {"smpl-bvh",
      "SMPL-22 BVH (the HumanML3D/MoMask template: Hips, LeftUpLeg, Spine, Spine1, Spine2, ...)",
      {{{"Hips"},        {"LeftUpLeg"},    {"RightUpLeg"},    {"Spine"},    {"LeftLeg"}, {"RightLeg"},
@@ -200,7 +203,11 @@ constexpr JointMap kMaps[] = {
        {"R_elbow", {}, 0, {}, "R_wrist"},
        {"L_wrist(zero offset)"},
        {"R_wrist(zero offset)"}}},
-     Reference::kRest},
+     // Row 0 of every file is the same template pose (all 38 files hold identical row-0 maps), 1.0-1.5 rad
+     // from row 1 while later rows move about 0.04 rad a row: not motion, and 8000 m/s^2 of synthetic
+     // acceleration at frame 0. It is dropped.
+     Reference::kRest,
+     1},
 };
 
 }  // namespace
