@@ -188,6 +188,40 @@ dataset::BuildOptions small_options(const std::filesystem::path& out, const std:
 
 }  // namespace
 
+TEST_CASE("the noisy IMUs bridge dropouts up to the live resampler's gap, as a live stream does", "[dataset]") {
+  const auto dir = test::temp_dir("build_gaps_src");
+  touch(dir / "cmu/64/64.asf");
+  touch(dir / "cmu/64/64_01.amc");
+  auto loader = [](const dataset::SourceFile&) {
+    dataset::LoadedClip c;
+    c.motion = synthetic_motion(960, 120.0, 0.0);
+    c.description = "walk";
+    return c;
+  };
+  // Dropout bursts of 0.2-0.3 s, one every 2 s on average, and no isolated drops.
+  auto zero_frames = [&](double max_gap_s, const char* name) {
+    const auto out = test::temp_dir(name);
+    auto o = small_options(out, {dir.string()});
+    o.noisy_max_gap_s = max_gap_s;
+    o.noise_config.drop_prob = 0.0;
+    o.noise_config.drop_burst_rate_hz = 0.5;
+    o.noise_config.drop_burst_min_s = 0.2;
+    o.noise_config.drop_burst_max_s = 0.3;
+    dataset::build_dataset(o, loader, [](const std::string&) {});
+    const auto d = dataset::load_dataset(out.string());
+    int64_t zeros = 0;
+    const auto& s = d.train.windows ? d.train : d.val;
+    for (size_t i = 0; i + dataset::kImuValues <= s.imu_noisy.size(); i += dataset::kImuValues) {
+      bool all_zero = true;
+      for (int k = 3; k < dataset::kImuValues; ++k) all_zero = all_zero && s.imu_noisy[i + k] == 0.0f;
+      zeros += all_zero;  // a sensor-frame whose rotation is all zeros: a dropout left in
+    }
+    return zeros;
+  };
+  CHECK(zero_frames(0.1, "build_gaps_01") > 0);  // the clean resampler's limit leaves the bursts as zeros
+  CHECK(zero_frames(dataset::BuildOptions{}.noisy_max_gap_s, "build_gaps_default") == 0);
+}
+
 TEST_CASE("a dataset builds, loads and passes inspection", "[dataset]") {
   const auto dir = test::temp_dir("build_src");
   touch(dir / "cmu/64/64.asf");

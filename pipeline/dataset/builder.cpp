@@ -178,7 +178,7 @@ ClipResult process_clip(const SourceFile& file, size_t index, const BuildOptions
           // existing window.
           const uint64_t seed = mix_seed(o.seed, index * 2 + v);
           imu::apply_noise(noisy, o.noise_config, speeds[si] == 1.0 ? seed : mix_seed(seed, si + 1));
-          noisy30 = imu::resample(noisy, o.fps);
+          noisy30 = imu::resample(noisy, o.fps, imu::ResampleOptions{o.noisy_max_gap_s});
         }
         if (v == 0 && (si == 0 || speeds[si] == 1.0)) r.frames = m30.frames();  // as recorded, where built
         cut_windows(m30, clean30, noisy30 ? &*noisy30 : nullptr, o.window, stride, v == 1, speeds[si], extractor, r);
@@ -388,6 +388,7 @@ BuildSummary build_dataset(const BuildOptions& o, const ClipLoader& loader, cons
       {"mirror", o.mirror},
       {"speeds", o.speeds},
       {"device_rate_hz", o.device_rate_hz},
+      {"noisy_max_gap_s", o.noisy_max_gap_s},
       {"noise", noise_json(o.noise ? o.noise_config : imu::NoiseConfig::off())},
       {"seed", o.seed},
       {"split",

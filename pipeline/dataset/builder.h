@@ -19,8 +19,13 @@ struct BuildOptions {
   int stride = 30;               // training windows start every `stride` frames
   int val_stride = 0;            // evaluation windows; 0 = non-overlapping (= window)
   double device_rate_hz = 60.0;  // the simulated sensors' sample rate, where the noise model applies
-  bool noise = true;             // also write noise-augmented IMUs (imu_noisy.f32); clean IMUs are always written
-  bool mirror = true;            // add mirrored copies of training clips (never of evaluation clips)
+  // The noisy copy's dropouts are bridged up to this gap on the way to the model rate, as the live resampler
+  // bridges them up to the daemon's stream.stale_after_s (0.5 s by default); a longer gap leaves zeros. At
+  // 0.1 s (the clean resampler's limit), 0.8 % of the noisy sensor-frames were zeros inside active slots,
+  // which a live stream with the same noise never shows.
+  double noisy_max_gap_s = 0.5;
+  bool noise = true;   // also write noise-augmented IMUs (imu_noisy.f32); clean IMUs are always written
+  bool mirror = true;  // add mirrored copies of training clips (never of evaluation clips)
   // Playback-speed copies of training clips (never of evaluation clips): the motion is replayed s times faster
   // (s < 1: slower) and its IMUs are synthesised from the replayed motion, so accelerations scale with s^2.
   // {1.0} = no augmentation. Each copy is also mirrored when `mirror` is on.
