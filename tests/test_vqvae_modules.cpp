@@ -26,7 +26,7 @@ VqvaeConfig tiny(VqvaeMode mode = VqvaeMode::kPart) {
   return c;
 }
 
-// One thread: the models here are tiny, and on a shared 2-core machine OpenMP waits dominate otherwise.
+// One thread: the models here are tiny, and on a shared 2-core machine spin-waiting threads dominate otherwise.
 void threads() { torch::set_num_threads(1); }
 
 int64_t conv_params(int64_t in, int64_t out, int64_t k) { return in * out * k + out; }

@@ -22,4 +22,4 @@ train:
   log_every: 25
   val_every: 800
   val_max_windows: 0
-  threads: 1                    # one thread: on this shared 2-core machine 2 threads ran 3-4x slower under load (OpenMP waits)
+  threads: 1                    # one thread: on this shared 2-core machine 2 threads ran 3-4x slower under load (spin-waiting threads)

@@ -1,7 +1,7 @@
 # Part-aware VQ-VAE sized for this 2-core CPU: the run in docs/RESULTS.md (8000 steps of batch 64 on 64-frame
 # windows, `ego4o dataset build --window 64 --stride 8`; 31 min with 1 thread beside a second training job).
 # Same architecture as vqvae-paper.yaml with narrower convolutions and smaller codebooks. Train with
-# --threads 1 on a busy machine: 2 OpenMP threads that spin-wait on 2 shared cores ran 12x slower
+# --threads 1 on a busy machine: 2 threads that spin-wait on 2 shared cores ran 12x slower
 # (docs/PERFORMANCE.md).
 name: cpu
 mode: part
