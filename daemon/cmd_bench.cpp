@@ -30,6 +30,7 @@
 #include "pipeline/model/threads.h"
 #include "pipeline/model/vqvae.h"
 #include "pipeline/model/vqvae_io.h"
+#include "pipeline/stream/tokenizer.h"
 #include "proto/ego4o.pb.h"
 #include "proto/topics.h"
 
@@ -217,6 +218,9 @@ nlohmann::json live_bench(const BenchModel& bm, const BenchArgs& a, std::string&
       bm.dir, a.threads);
   runtime::RuntimeOptions opt;
   opt.config = parse_daemon_config(yaml, "<bench>");
+  // Steady state is what a session sees: after calibration (active sensors) and once the estimator's window
+  // is full; the poses before it are cheaper and are reported apart.
+  const int64_t full_window_frames = static_cast<int64_t>(opt.config.stream.window_tokens) * stream::kFramesPerToken;
   opt.estimators = daemon_estimators();
   runtime::set_log_level("warn");
   auto rt = std::make_unique<runtime::Runtime>(std::move(opt));
@@ -227,9 +231,6 @@ nlohmann::json live_bench(const BenchModel& bm, const BenchArgs& a, std::string&
   sub.connect(rt->pub_endpoint());
   runtime::RunResult result;
   std::thread runner([&] { result = rt->run(a.live_s); });
-  // Steady state is what a session sees: after calibration (active sensors) and once the estimator's window
-  // is full (148 frames later); the poses before it are cheaper and are reported apart.
-  const int64_t full_window_frames = static_cast<int64_t>(DaemonConfig{}.stream.window_tokens) * 4;
   std::vector<int64_t> lat_ns, lat_steady_ns;
   std::optional<int64_t> first_calibrated_frame;
   uint64_t poses = 0, gaps = 0, last_seq = 0;

@@ -313,25 +313,16 @@ TEST_CASE("a stuck subscriber never blocks the daemon; nodrop makes its drops co
 
 TEST_CASE("messages the publisher queue drops leave seq gaps, and events are never among them",
           "[daemon][integration]") {
-  const std::string ep = fmt::format("ipc:///tmp/ego4o-test-robust-queue-{}.ipc", ::getpid());
   zmq::context_t ctx(1);
   // The simulated wearer as fast as the pipeline runs (speed 0) into a 16-message publisher queue: poses and
   // IMU frames come faster than the publisher thread sends them, so the queue drops the oldest.
-  const std::string yaml = fmt::format(
-      "log_level: warn\n"
-      "model:\n  kind: kinematic\n"
-      "stream:\n  calibration:\n    window_s: 1.0\n"
-      "publish:\n"
-      "  pub_endpoint: {}\n"
-      "  control_endpoint: {}-ctl\n"
-      "  send_hwm: 1000000\n"
-      "  queue_capacity: 16\n"
-      "  publish_imu: true\n"
-      "  wait_for_subscribers: 2  # pose and event, one client\n"
-      "imu:\n  - driver: sim\n    options:\n      speed: 0\n      duration_s: 120\n",
-      ep, ep);
-  DaemonThread d(DaemonThread::options(yaml, false));
-  Subscriber sub(ctx, ep, {"pose", "event"}, 1000000);
+  DaemonThread d(DaemonThread::options(
+      test::daemon_yaml("  send_hwm: 1000000\n  queue_capacity: 16\n  publish_imu: true\n"
+                        "  wait_for_subscribers: 2\n",  // pose and event, one client
+                        "stream:\n  calibration:\n    window_s: 1.0\n"
+                        "imu:\n  - driver: sim\n    options:\n      speed: 0\n      duration_s: 120\n"),
+      false));
+  Subscriber sub(ctx, d.pub(), {"pose", "event"}, 1000000);
   REQUIRE(d.wait_done(120.0));
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
   sub.stop();

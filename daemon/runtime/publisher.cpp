@@ -3,6 +3,9 @@
 
 #include <spdlog/spdlog.h>
 
+#include <iterator>
+#include <type_traits>
+
 #include <zmq.hpp>
 
 #include "daemon/runtime/zmq_util.h"
@@ -15,6 +18,14 @@ namespace {
 
 constexpr std::string_view kTopics[4] = {proto::kTopicPose, proto::kTopicImu, proto::kTopicStatus, proto::kTopicEvent};
 enum TopicIndex { kPose = 0, kImu = 1, kStatus = 2, kEvent = 3 };
+
+// The variant's alternatives in variant order (Pose, ImuFrame, Event): its topic index.
+constexpr TopicIndex kTopicOf[] = {kPose, kImu, kEvent};
+TopicIndex topic_of(const OutMessage& m) { return kTopicOf[m.index()]; }
+static_assert(std::variant_size_v<OutMessage> == std::size(kTopicOf) &&
+              std::is_same_v<std::variant_alternative_t<0, OutMessage>, v1::Pose> &&
+              std::is_same_v<std::variant_alternative_t<1, OutMessage>, v1::ImuFrame> &&
+              std::is_same_v<std::variant_alternative_t<2, OutMessage>, v1::Event>);
 
 }  // namespace
 
@@ -63,9 +74,7 @@ void Publisher::start() {
 void Publisher::open() { open_.store(true); }
 
 void Publisher::push(OutMessage m) {
-  const int topic = std::holds_alternative<v1::Pose>(m)       ? kPose
-                    : std::holds_alternative<v1::ImuFrame>(m) ? kImu
-                                                              : kEvent;
+  const TopicIndex topic = topic_of(m);
   std::lock_guard lock(push_mu_);
   const uint64_t seq = sent_[topic].fetch_add(1, std::memory_order_relaxed);
   std::visit([seq](auto& msg) { msg.set_seq(seq); }, m);
@@ -112,12 +121,10 @@ void Publisher::read_subscriptions() {
 }
 
 void Publisher::publish(OutMessage& m) {
+  const TopicIndex topic = topic_of(m);
   std::visit(
       [&](auto& msg) {
         using T = std::decay_t<decltype(msg)>;
-        int topic = kEvent;
-        if constexpr (std::is_same_v<T, v1::Pose>) topic = kPose;
-        if constexpr (std::is_same_v<T, v1::ImuFrame>) topic = kImu;
         if constexpr (std::is_same_v<T, v1::Pose>) {
           const int64_t now = core::now_ns();
           msg.set_publish_t_ns(now);
