@@ -21,8 +21,11 @@ namespace {
 struct EvalArgs {
   std::string model, data, json, dump, split = "val", setups = "all", noise = "off", decoding = "argmax";
   int64_t max_windows = 0;
+  int64_t batch = 32;
   int threads = 1;          // measured fastest on the shared 2-core machine (docs/PERFORMANCE.md)
   bool continuous = false;  // recon: bypass the quantiser
+  bool refine = false;      // capture: refine the encoder's latents against the IMUs (refine.h)
+  refine::RefineConfig refine_cfg;
 };
 
 const dataset::Split& pick_split(const dataset::Dataset& d, const std::string& name) {
@@ -55,6 +58,9 @@ int run_recon(const EvalArgs& a) {
 int run_capture(const EvalArgs& a) {
   model::set_compute_threads(a.threads);
   auto m = capture::load_capture_model(a.model);
+  if (a.refine && m->kind != capture::CaptureKind::kEncoder) {  // before the dataset is read
+    throw std::invalid_argument(a.model + ": --refine needs an encoder model (it optimises the VQ-VAE latent)");
+  }
   const auto d = dataset::load_dataset(a.data);
   capture::CaptureEvalOptions opt;
   opt.setups = a.setups == "all" ? capture::training_setups() : capture::parse_setups(a.setups);
@@ -62,7 +68,12 @@ int run_capture(const EvalArgs& a) {
   opt.max_windows = a.max_windows;
   opt.dump_dir = a.dump;
   opt.log_progress = true;
+  opt.batch = a.batch;
   opt.decoding = capture::parse_code_decoding(a.decoding);
+  if (a.refine) {
+    a.refine_cfg.validate();
+    opt.refine = a.refine_cfg;
+  }
   const auto rep = capture::evaluate_capture(*m, pick_split(d, a.split), d.fps, opt);
   std::cout << rep.to_markdown();
   write_json(a.json, rep.to_json());
@@ -99,6 +110,28 @@ void add_eval_command(CLI::App& app, int& rc) {
                   "Encoder codes: argmax (ego4o's deterministic choice), sample (the code release's), or expected "
                   "(softmax mean)")
       ->check(CLI::IsMember({"argmax", "sample", "expected"}));
+  auto* refine = cap->add_flag("--refine", args->refine,
+                               "Refine the encoder's latents against the active IMUs with L-BFGS before decoding "
+                               "(seed 6.2.3; docs/RESULTS.md)");
+  cap->add_option("--refine-iters", args->refine_cfg.max_iters, "L-BFGS iterations at most per batch of windows")
+      ->check(CLI::PositiveNumber)
+      ->needs(refine)
+      ->capture_default_str();
+  cap->add_option("--refine-acc-weight", args->refine_cfg.lambda_acc, "Weight of the acceleration term (lambda_a)")
+      ->check(CLI::NonNegativeNumber)
+      ->needs(refine)
+      ->capture_default_str();
+  cap->add_option("--refine-ori-weight", args->refine_cfg.lambda_ori, "Weight of the orientation term (lambda_r)")
+      ->check(CLI::NonNegativeNumber)
+      ->needs(refine)
+      ->capture_default_str();
+  cap->add_option("--refine-history", args->refine_cfg.history, "L-BFGS history size")
+      ->check(CLI::PositiveNumber)
+      ->needs(refine)
+      ->capture_default_str();
+  cap->add_option("--batch", args->batch, "Windows per forward pass (and per L-BFGS run with --refine)")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
   cap->callback([args, &rc] { rc = run_capture(*args); });
 }
 

@@ -9,3 +9,5 @@ ego4o_add_test(test_baseline LABEL unit LIBS ego4o_capture)
 # The daemon's libtorch estimator (daemon/capture_estimator.cpp, compiled in): tail decoding, incremental vs naive.
 ego4o_add_test(test_capture_estimator LABEL unit LIBS ego4o_capture ego4o_stream)
 target_sources(test_capture_estimator PRIVATE ${PROJECT_SOURCE_DIR}/daemon/capture_estimator.cpp)
+# ego4o_refine: the runtime refinement's energy, gradient and L-BFGS, and the refined capture evaluation.
+ego4o_add_test(test_refine LABEL unit LIBS ego4o_capture ego4o_refine)

@@ -178,6 +178,11 @@ TEST_CASE("ego4o control sends one command and prints the reply; usage errors ex
   REQUIRE(typo3.wait(10.0) == std::optional<int>(2));
   CHECK_THAT(test::read_text(dir / "typo3.err"), Catch::Contains("unexpected arguments: --confg"));
   CHECK_THAT(test::read_text(dir / "typo3.err"), !Catch::Contains("is required"));
+  // A refinement setting without --refine would silently do nothing: it is a usage error.
+  Child refine({kExe, "eval", "capture", "--model", "models/default", "--data", dir.string(), "--refine-iters", "5"},
+               (dir / "refine.out").string(), (dir / "refine.err").string());
+  REQUIRE(refine.wait(10.0) == std::optional<int>(2));
+  CHECK_THAT(test::read_text(dir / "refine.err"), Catch::Contains("--refine-iters requires --refine"));
 }
 
 TEST_CASE("startup errors exit 1 and name the key or the endpoint", "[daemon][integration][cli]") {

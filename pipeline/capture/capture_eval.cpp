@@ -139,6 +139,7 @@ json CaptureReport::to_json() const {
   if (!decoding.empty()) j["decoding"] = decoding;
   for (const auto& s : setups) j["setups"][s.name] = capture::to_json(s);
   if (mean_paper) j["mean"] = capture::to_json(*mean_paper);
+  if (refine) j["refine"] = {{"config", refine->to_json()}, {"cost", refine_stats.to_json()}};
   return j;
 }
 
@@ -148,6 +149,13 @@ std::string CaptureReport::to_markdown() const {
   out += kTableHead;
   for (const auto& s : setups) out += row(s);  // "all" (the five) is one of them
   if (mean_paper) out += row(*mean_paper);
+  if (refine) {
+    const double n = std::max<double>(1.0, static_cast<double>(refine_stats.windows));
+    out += fmt::format(
+        "\nrefinement: energy {:.4g} -> {:.4g} per window, {} evaluations, {:.0f} ms per window-setup ({:.1f} s)\n",
+        refine_stats.energy_before / n, refine_stats.energy_after / n, refine_stats.evaluations,
+        1000.0 * refine_stats.seconds / n, refine_stats.seconds);
+  }
   return out;
 }
 
@@ -226,9 +234,15 @@ CaptureReport evaluate_capture(const FeaturePredictor& predict, const at::Tensor
 
 CaptureReport evaluate_capture(CaptureModel& model, const dataset::Split& split, double fps,
                                const CaptureEvalOptions& opt) {
+  refine::RefineStats refine_stats;
   FeaturePredictor f = [&](const at::Tensor& imu, const at::Tensor& active, const std::vector<int64_t>&) {
+    if (opt.refine) return predict_features_refined(model, imu, active, opt.decoding, fps, *opt.refine, &refine_stats);
     return predict_features(model, imu, active, opt.decoding);
   };
+  if (opt.refine && model.kind != CaptureKind::kEncoder) {
+    throw std::invalid_argument(
+        "refinement needs an encoder model: it optimises the VQ-VAE latent, which a baseline has not");
+  }
   std::string name = to_string(model.kind);
   if (model.kind == CaptureKind::kEncoder && !model.encoder_config.name.empty())
     name += " " + model.encoder_config.name;
@@ -236,8 +250,13 @@ CaptureReport evaluate_capture(CaptureModel& model, const dataset::Split& split,
     name += " " + model.baseline_config.name;
   // The decoding moves the encoder's numbers by 10-20 mm (docs/RESULTS.md): always say which one.
   if (model.kind == CaptureKind::kEncoder) name += " (" + to_string(opt.decoding) + " codes)";
+  if (opt.refine) name += fmt::format(", refined ({} L-BFGS iterations at most)", opt.refine->max_iters);
   auto rep = evaluate_capture(f, model.mean, model.std, model.frames_multiple(), split, fps, opt, name);
   if (model.kind == CaptureKind::kEncoder) rep.decoding = to_string(opt.decoding);
+  if (opt.refine) {
+    rep.refine = opt.refine;
+    rep.refine_stats = refine_stats;
+  }
   return rep;
 }
 

@@ -52,6 +52,9 @@ struct CaptureEvalOptions {
   CodeDecoding decoding = CodeDecoding::kArgmax;
   std::string dump_dir;       // non-empty: write one dump per setup there (CaptureDumpWriter)
   bool log_progress = false;  // one spdlog line per setup
+  // Set: the encoder's latents are refined against each window's active IMUs before decoding
+  // (predict_features_refined; an encoder model only).
+  std::optional<refine::RefineConfig> refine;
 };
 
 struct CaptureReport {
@@ -65,6 +68,8 @@ struct CaptureReport {
   std::vector<PoseSummary> setups;        // in the order asked
   std::optional<PoseSummary> mean_paper;  // unweighted mean over the evaluated setups of the 24 ("mean-24" when all)
   std::optional<PoseSummary> all_five;    // the "all" setup, when evaluated
+  std::optional<refine::RefineConfig> refine;  // when the latents were refined
+  refine::RefineStats refine_stats;            // over every setup and window
   nlohmann::json to_json() const;
   std::string to_markdown() const;  // one row per setup, then the mean and all five
 };

@@ -10,6 +10,7 @@
 
 #include "pipeline/capture/inputs.h"
 #include "pipeline/core/npy.h"
+#include "pipeline/model/recover.h"
 #include "pipeline/model/vqvae.h"
 #include "pipeline/model/vqvae_io.h"
 
@@ -269,6 +270,36 @@ at::Tensor predict_features(CaptureModel& m, const at::Tensor& imu, const at::Te
   m.baseline->eval();
   auto out = m.baseline->forward(build_baseline_inputs(imu, active));
   m.baseline->train(training);
+  return out;
+}
+
+at::Tensor predict_features_refined(CaptureModel& m, const at::Tensor& imu, const at::Tensor& active,
+                                    CodeDecoding decoding, double fps, const refine::RefineConfig& cfg,
+                                    refine::RefineStats* stats) {
+  if (m.kind != CaptureKind::kEncoder || !m.encoder || !m.vqvae) {
+    throw std::logic_error(
+        "refinement needs an encoder model: it optimises the VQ-VAE latent, which a baseline has not");
+  }
+  const bool enc_training = m.encoder->is_training(), vq_training = m.vqvae->is_training();
+  m.encoder->eval();
+  m.vqvae->eval();
+  at::Tensor z0;
+  {
+    torch::NoGradGuard ng;
+    z0 = latents_from_logits(*m.vqvae, m.encoder->forward(build_imu_tokens(imu, active)), decoding);
+  }
+  const auto mean = m.mean.to(torch::kFloat), stdv = m.std.to(torch::kFloat);
+  refine::FrozenParameters frozen(*m.vqvae);
+  refine::JointDecoder decode = [&](const at::Tensor& z) {
+    return model::recover_from_ric(model::denormalise_features(m.vqvae->decode_latents(z), mean, stdv));
+  };
+  refine::RefineStats st;
+  const auto z = refine::refine_latents(decode, z0, imu, active, fps, cfg, &st);
+  if (stats) stats->add(st);
+  torch::NoGradGuard ng;
+  auto out = m.vqvae->decode_latents(z);
+  m.encoder->train(enc_training);
+  m.vqvae->train(vq_training);
   return out;
 }
 

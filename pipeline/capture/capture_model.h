@@ -11,6 +11,7 @@
 #include "pipeline/capture/baseline.h"
 #include "pipeline/capture/capture_config.h"
 #include "pipeline/capture/encoder.h"
+#include "pipeline/refine/refine.h"
 
 namespace ego4o::model {
 class VqvaeImpl;
@@ -79,6 +80,14 @@ at::Tensor predict_features(CaptureModel& model, const at::Tensor& imu, const at
 // up to float rounding at a fraction of the decoder's cost. -> normalised features [B, tail_frames, 263].
 at::Tensor predict_features_tail(CaptureModel& model, const at::Tensor& imu, const at::Tensor& active,
                                  int64_t tail_frames, CodeDecoding decoding = CodeDecoding::kArgmax);
+
+// predict_features of the encoder kind with the runtime refinement (refine.h): the encoder's latents for
+// `decoding`, refined by L-BFGS against the same imu/active (the energy sees only the active sensors), then
+// decoded. fps is the imu's rate. `stats` (optional) accumulates the refinement's cost and energies.
+// Throws std::logic_error for a baseline: it has no latent to refine.
+at::Tensor predict_features_refined(CaptureModel& model, const at::Tensor& imu, const at::Tensor& active,
+                                    CodeDecoding decoding, double fps, const refine::RefineConfig& cfg,
+                                    refine::RefineStats* stats = nullptr);
 
 // Writers (create the directory; model.json last). `training` goes to model.json's "training".
 // save_encoder_model copies vqvae.dir when it is a complete VQ-VAE directory, else saves vqvae.model.

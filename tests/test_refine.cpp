@@ -1,0 +1,305 @@
+// Runtime refinement: Eq. 2's energy on exact synthetic IMUs, its gradient, L-BFGS on a tiny decoder, and the
+// refined capture evaluation.
+// libtorch first: its glog defines CHECK, and Catch's CHECK must be the one that stays defined.
+#include <torch/torch.h>
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <vector>
+
+#include "pipeline/capture/capture_eval.h"
+#include "pipeline/capture/capture_model.h"
+#include "pipeline/core/skeleton.h"
+#include "pipeline/imu/imu.h"
+#include "pipeline/refine/refine.h"
+#include "test_encoder_support.h"
+
+using namespace ego4o;
+using core::Mat3;
+using core::Vec3;
+
+namespace {
+
+constexpr double kFps = 30.0;
+
+// A walk-like motion on the SMPL rest skeleton at 30 fps: every limb and the spine swing, the root turns and
+// moves, so accelerations and orientations are far from constant.
+core::SmplMotion swinging_motion(int frames) {
+  core::SmplMotion m;
+  m.fps = kFps;
+  m.joints = core::JointSeq(frames, core::kBodyJoints);
+  m.R_world_bone.resize(static_cast<size_t>(frames) * core::kBodyJoints);
+  for (int t = 0; t < frames; ++t) {
+    const double s = t / kFps, w = 2.0 * M_PI * 0.8;
+    std::vector<Mat3> local(core::kBodyJoints, Mat3::Identity());
+    local[0] = core::rot_y(0.4 * s);
+    local[1] = core::rot_x(0.5 * std::sin(w * s));
+    local[2] = core::rot_x(-0.5 * std::sin(w * s));
+    local[4] = core::rot_x(0.6 * (1 + std::sin(w * s + 1)));
+    local[5] = core::rot_x(0.6 * (1 + std::sin(w * s + 2)));
+    local[3] = core::rot_z(0.1 * std::sin(w * s));
+    local[16] = core::rot_z(-1.0 + 0.3 * std::sin(w * s));
+    local[17] = core::rot_z(1.0 + 0.3 * std::cos(w * s));
+    local[18] = core::rot_y(0.8 * std::sin(w * s + 0.5));
+    local[19] = core::rot_y(-0.8 * std::sin(w * s));
+    local[15] = core::rot_x(0.2 * std::sin(0.5 * w * s));
+    const Vec3 pelvis(0.3 * std::sin(0.5 * s), 0.92 + 0.02 * std::sin(2 * w * s), 1.1 * s);
+    const auto fk = core::smpl_forward_kinematics(local, pelvis);
+    for (int j = 0; j < core::kBodyJoints; ++j) {
+      m.joints.at(t, j) = fk.p_world_m[j];
+      m.rot(t, j) = fk.R_world_bone[j];
+    }
+  }
+  return m;
+}
+
+at::Tensor joints_tensor(const core::SmplMotion& m) {
+  auto out = torch::zeros({1, m.frames(), core::kBodyJoints, 3}, torch::kDouble);
+  auto a = out.accessor<double, 4>();
+  for (int t = 0; t < m.frames(); ++t)
+    for (int j = 0; j < core::kBodyJoints; ++j)
+      for (int c = 0; c < 3; ++c) a[0][t][j][c] = m.joints.at(t, j)[c];
+  return out;
+}
+
+// Raw dataset layout [1, T, 5, 12]: acc (3), R_world_sensor row-major (9).
+at::Tensor imu_tensor(const imu::ImuTracks& tr) {
+  auto out = torch::zeros({1, tr.frames, core::kNumImuLocations, 12}, torch::kDouble);
+  auto a = out.accessor<double, 4>();
+  for (int l = 0; l < core::kNumImuLocations; ++l) {
+    for (int t = 0; t < tr.frames; ++t) {
+      const auto& s = tr.sensor[static_cast<size_t>(l)];
+      for (int c = 0; c < 3; ++c) a[0][t][l][c] = s.acc_world_mps2[static_cast<size_t>(t)][c];
+      for (int r = 0; r < 3; ++r)
+        for (int c = 0; c < 3; ++c) a[0][t][l][3 + 3 * r + c] = s.R_world_sensor[static_cast<size_t>(t)](r, c);
+    }
+  }
+  return out;
+}
+
+at::Tensor mask_of(std::initializer_list<int> present) {
+  auto m = torch::zeros({1, core::kNumImuLocations}, torch::kDouble);
+  for (int l : present) m[0][l] = 1.0;
+  return m;
+}
+
+// IMU readings a sensor would give on decoded joints [B, T, 22, 3] (no rotations known): each limb sensor
+// turned by the shortest rotation from its bone's rest direction onto the decoded bone, the head level;
+// accelerations by the synthesis' own stencil (imu::stencil_acceleration) at the sites.
+at::Tensor imu_from_joints(const at::Tensor& joints) {
+  const auto j = joints.to(torch::kDouble).contiguous();
+  const int64_t B = j.size(0), T = j.size(1);
+  auto a = j.accessor<double, 4>();
+  auto out = torch::zeros({B, T, core::kNumImuLocations, 12}, torch::kDouble);
+  auto o = out.accessor<double, 4>();
+  const int n = imu::stencil_frames(kFps);
+  for (int64_t b = 0; b < B; ++b) {
+    for (int l = 0; l < core::kNumImuLocations; ++l) {
+      const auto& site = imu::sensor_sites()[static_cast<size_t>(l)];
+      auto p = [&](int64_t t, int jj) { return Vec3(a[b][t][jj][0], a[b][t][jj][1], a[b][t][jj][2]); };
+      std::vector<Vec3> sites;
+      std::vector<Mat3> R;
+      for (int64_t t = 0; t < T; ++t) {
+        Mat3 Rt = Mat3::Identity();
+        Vec3 ps = p(t, site.bone_joint);
+        if (site.child_joint >= 0) {
+          const Vec3 bone = p(t, site.child_joint) - p(t, site.bone_joint);
+          Rt = Eigen::Quaterniond::FromTwoVectors(core::kSmplRestOffsets[site.child_joint], bone).toRotationMatrix();
+          ps += site.along_bone * bone;
+        }
+        ps += Rt * site.offset_bone_m;
+        sites.push_back(ps);
+        R.push_back(Rt);
+      }
+      const auto acc = imu::stencil_acceleration(sites, kFps, n);
+      for (int64_t t = 0; t < T; ++t) {
+        for (int c = 0; c < 3; ++c) o[b][t][l][c] = acc[static_cast<size_t>(t)][c];
+        for (int r = 0; r < 3; ++r)
+          for (int c = 0; c < 3; ++c) o[b][t][l][3 + 3 * r + c] = R[static_cast<size_t>(t)](r, c);
+      }
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE("refine energy: zero for the ground-truth motion with clean synthetic IMUs", "[refine]") {
+  const auto motion = swinging_motion(40);
+  const auto joints = joints_tensor(motion);
+  const auto imu = imu_tensor(imu::synthesize(motion));
+  const auto all = mask_of({0, 1, 2, 3, 4});
+  const auto t = refine::energy_terms(joints, imu, all, kFps);
+  CHECK(t.acc.item<double>() < 1e-20);
+  CHECK(t.ori.item<double>() < 1e-20);
+
+  // The left forearm bent away from what its sensor measured: only the sensors on it see it.
+  auto bent = joints.clone();
+  bent.select(2, 20).add_(torch::tensor({0.0, 0.05, 0.0}, torch::kDouble));
+  const auto lw = refine::energy_terms(bent, imu, mask_of({1}), kFps);
+  CHECK(lw.ori.item<double>() > 1e-3);
+  CHECK(lw.acc.item<double>() < 1e-20);  // a constant offset is no acceleration
+  const auto others = refine::energy_terms(bent, imu, mask_of({0, 2, 3, 4}), kFps);
+  CHECK(others.ori.item<double>() < 1e-20);
+  CHECK(others.acc.item<double>() < 1e-20);
+
+  // A wrist that accelerates where its sensor did not.
+  auto pushed = joints.clone();
+  for (int64_t f = 0; f < joints.size(1); ++f) pushed[0][f][20][2] += 0.5 * std::pow(f / kFps, 2.0);
+  const auto acc = refine::energy_terms(pushed, imu, mask_of({1}), kFps);
+  CHECK(acc.acc.item<double>() > 1e-4);
+
+  // An absent sensor contributes nothing, whatever its raw values hold.
+  auto garbage = imu.clone();
+  garbage.select(2, 2).normal_();
+  const auto absent = refine::energy_terms(joints, garbage, mask_of({0, 1, 3, 4}), kFps);
+  CHECK(absent.ori.item<double>() < 1e-20);
+  CHECK(absent.acc.item<double>() < 1e-20);
+  // A dropped sample (zeros, conventions.md "Missing sensors") of an active sensor measured nothing.
+  auto dropped = imu.clone();
+  dropped.select(1, 20).select(1, 1).zero_();
+  CHECK(refine::energy_terms(joints, dropped, mask_of({1}), kFps).ori.item<double>() < 1e-20);
+  CHECK(refine::energy_terms(joints, dropped, mask_of({1}), kFps).acc.item<double>() < 1e-20);
+  // Per-frame masks: the same as per window when every frame agrees.
+  const auto per_frame = mask_of({1, 3}).unsqueeze(1).expand({1, joints.size(1), 5}).contiguous();
+  CHECK(refine::energy_terms(bent, imu, per_frame, kFps).ori.item<double>() ==
+        Approx(refine::energy_terms(bent, imu, mask_of({1, 3}), kFps).ori.item<double>()));
+
+  refine::RefineConfig cfg;
+  const double e = refine::energy(bent, imu, all, kFps, cfg).item<double>();
+  const auto terms = refine::energy_terms(bent, imu, all, kFps);
+  CHECK(e == Approx(cfg.lambda_acc * terms.acc.item<double>() + cfg.lambda_ori * terms.ori.item<double>()));
+  CHECK_THROWS_WITH(refine::energy_terms(joints, imu.narrow(1, 0, 10), all, kFps), Catch::Contains("imu must be"));
+  CHECK_THROWS_WITH(refine::energy_terms(joints, imu, torch::ones({1, 4}), kFps), Catch::Contains("active must be"));
+}
+
+TEST_CASE("refine energy: its gradient through a tiny decoder matches finite differences", "[refine]") {
+  const auto ds = test::synthetic_dataset(4, 0, 16);
+  auto vq = test::tiny_vqvae(test::features_of(ds.train));
+  vq.model->to(torch::kDouble);
+  refine::JointDecoder decode = [&](const at::Tensor& z) {
+    return model::recover_from_ric(vq.model->decode_latents(z));
+  };
+  const auto motion = swinging_motion(16);
+  const auto imu = imu_tensor(imu::synthesize(motion));
+  const auto active = mask_of({0, 1, 2, 3, 4});
+  refine::RefineConfig cfg;
+  cfg.lambda_acc = 0.5;  // both terms of a similar size, so both are checked
+  torch::manual_seed(3);
+  const auto z = torch::randn({1, vq.model->num_parts() * vq.model->code_dim(), 4}, torch::kDouble);
+  auto zg = z.clone().set_requires_grad(true);
+  refine::energy(decode(zg), imu, active, kFps, cfg).sum().backward();
+  const auto grad = zg.grad();
+  torch::NoGradGuard ng;
+  auto f = [&](const at::Tensor& x) { return refine::energy(decode(x), imu, active, kFps, cfg).sum().item<double>(); };
+  const double eps = 1e-6;
+  for (int64_t k = 0; k < z.numel(); k += 7) {
+    auto zp = z.clone(), zm = z.clone();
+    zp.view(-1)[k] += eps;
+    zm.view(-1)[k] -= eps;
+    const double fd = (f(zp) - f(zm)) / (2 * eps);
+    const double an = grad.view(-1)[k].item<double>();
+    INFO("latent " << k << ": autograd " << an << ", finite differences " << fd);
+    CHECK(an == Approx(fd).epsilon(1e-5).margin(1e-9));
+  }
+}
+
+TEST_CASE("refine_latents: L-BFGS brings a perturbed latent back to the energy of the motion", "[refine]") {
+  const auto ds = test::synthetic_dataset(4, 0, 16);
+  auto vq = test::tiny_vqvae(test::features_of(ds.train));
+  refine::FrozenParameters frozen(*vq.model);
+  refine::JointDecoder decode = [&](const at::Tensor& z) {
+    return model::recover_from_ric(vq.model->decode_latents(z));
+  };
+  torch::manual_seed(7);
+  const auto z_true =
+      vq.model->dequantize(torch::randint(0, vq.model->codebook_size(), {2, vq.model->num_parts(), 4}, torch::kLong));
+  at::Tensor imu;
+  {
+    torch::NoGradGuard ng;
+    imu = imu_from_joints(decode(z_true)).to(torch::kFloat);
+  }
+  const auto active = torch::ones({2, 5});
+  refine::RefineConfig cfg;
+  cfg.max_iters = 60;
+  cfg.history = 20;
+  const auto z0 = z_true + 0.5 * torch::randn(z_true.sizes());
+  const auto z0_copy = z0.clone();
+  refine::RefineStats st;
+  const auto z = refine::refine_latents(decode, z0, imu, active, kFps, cfg, &st);
+  CHECK(torch::equal(z0, z0_copy));  // the start is not modified
+  CHECK_FALSE(z.requires_grad());
+  CHECK(z.sizes() == z0.sizes());
+  CHECK(st.windows == 2);
+  CHECK(st.evaluations > 1);
+  CHECK(st.evaluations <= cfg.max_iters * 5 / 4 + 1);
+  CHECK(st.energy_before > 0);
+  INFO("energy " << st.energy_before << " -> " << st.energy_after);
+  CHECK(st.energy_after < 0.05 * st.energy_before);
+  CHECK(st.seconds > 0);
+  for (const auto& p : vq.model->parameters()) CHECK_FALSE(p.grad().defined());  // the decoder stayed frozen
+
+  cfg.lambda_acc = -1;
+  CHECK_THROWS_WITH(refine::refine_latents(decode, z0, imu, active, kFps, cfg), Catch::Contains("refine.lambda_acc"));
+  cfg = {};
+  cfg.max_iters = 0;
+  CHECK_THROWS_WITH(cfg.validate(), Catch::Contains("refine.max_iters"));
+  cfg = {};
+  cfg.lambda_acc = cfg.lambda_ori = 0;
+  CHECK_THROWS_WITH(cfg.validate(), Catch::Contains("both 0"));
+}
+
+TEST_CASE("FrozenParameters turns gradients off for its lifetime and restores each flag", "[refine]") {
+  torch::nn::Linear lin(3, 2);
+  lin->bias.set_requires_grad(false);
+  {
+    refine::FrozenParameters frozen(*lin);
+    CHECK_FALSE(lin->weight.requires_grad());
+    CHECK_FALSE(lin->bias.requires_grad());
+  }
+  CHECK(lin->weight.requires_grad());
+  CHECK_FALSE(lin->bias.requires_grad());
+}
+
+TEST_CASE("a refined capture evaluation: lower energy, the cost reported, encoder models only", "[refine]") {
+  const auto ds = test::synthetic_dataset(4, 3, 16);
+  auto vq = test::tiny_vqvae(test::features_of(ds.train));
+  capture::EncoderConfig c;
+  c.d_model = 32;
+  c.layers1 = 1;
+  c.ffn1 = 32;
+  c.width2 = 16;
+  c.layers2 = 1;
+  c.ffn2 = 32;
+  c.max_token_steps = 4;
+  capture::CaptureModel m;
+  m.kind = capture::CaptureKind::kEncoder;
+  m.encoder_config = c;
+  m.encoder = capture::MultiModalEncoder(c, vq.model->codebook_size());
+  m.vqvae = vq.model;
+  m.mean = vq.mean;
+  m.std = vq.std;
+  capture::CaptureEvalOptions opt;
+  opt.setups = capture::parse_setups("LW,all");
+  const auto plain = capture::evaluate_capture(m, ds.val, kFps, opt);
+  opt.refine = refine::RefineConfig{};
+  opt.refine->max_iters = 10;
+  const auto refined = capture::evaluate_capture(m, ds.val, kFps, opt);
+  CHECK(refined.model.find("refined (10 L-BFGS iterations at most)") != std::string::npos);
+  CHECK(refined.refine_stats.windows == 2 * 3);  // every setup's windows
+  CHECK(refined.refine_stats.energy_after < refined.refine_stats.energy_before);
+  CHECK(refined.setups[0].mpjpe_mm != plain.setups[0].mpjpe_mm);
+  const auto j = refined.to_json();
+  CHECK(j["refine"]["config"]["max_iters"] == 10);
+  CHECK(j["refine"]["cost"]["windows"] == 6);
+  CHECK(j["refine"]["cost"]["ms_per_window"].get<double>() > 0);
+  CHECK(refined.to_markdown().find("refinement: energy") != std::string::npos);
+  CHECK(plain.to_json().count("refine") == 0);
+  // The module's training flags come back as they were.
+  CHECK_FALSE(m.vqvae->is_training());
+  for (const auto& p : m.vqvae->parameters()) CHECK(p.requires_grad());
+
+  capture::CaptureModel base;
+  base.kind = capture::CaptureKind::kBaseline;
+  CHECK_THROWS_WITH(capture::evaluate_capture(base, ds.val, kFps, opt), Catch::Contains("needs an encoder model"));
+}
