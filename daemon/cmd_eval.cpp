@@ -57,6 +57,7 @@ int run_recon(const EvalArgs& a) {
 
 int run_capture(const EvalArgs& a) {
   model::set_compute_threads(a.threads);
+  if (a.refine) a.refine_cfg.validate();  // before anything is loaded
   auto m = capture::load_capture_model(a.model);
   if (a.refine && m->kind != capture::CaptureKind::kEncoder) {  // before the dataset is read
     throw std::invalid_argument(a.model + ": --refine needs an encoder model (it optimises the VQ-VAE latent)");
@@ -70,10 +71,7 @@ int run_capture(const EvalArgs& a) {
   opt.log_progress = true;
   opt.batch = a.batch;
   opt.decoding = capture::parse_code_decoding(a.decoding);
-  if (a.refine) {
-    a.refine_cfg.validate();
-    opt.refine = a.refine_cfg;
-  }
+  if (a.refine) opt.refine = a.refine_cfg;
   const auto rep = capture::evaluate_capture(*m, pick_split(d, a.split), d.fps, opt);
   std::cout << rep.to_markdown();
   write_json(a.json, rep.to_json());
@@ -113,7 +111,8 @@ void add_eval_command(CLI::App& app, int& rc) {
   auto* refine = cap->add_flag("--refine", args->refine,
                                "Refine the encoder's latents against the active IMUs with L-BFGS before decoding "
                                "(seed 6.2.3; docs/RESULTS.md)");
-  cap->add_option("--refine-iters", args->refine_cfg.max_iters, "L-BFGS iterations at most per batch of windows")
+  cap->add_option("--refine-iters", args->refine_cfg.max_iters,
+                  "L-BFGS iterations at most per batch of windows (the paper's offline bound is 1000)")
       ->check(CLI::PositiveNumber)
       ->needs(refine)
       ->capture_default_str();

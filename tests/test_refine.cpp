@@ -160,10 +160,19 @@ TEST_CASE("refine energy: zero for the ground-truth motion with clean synthetic 
   dropped.select(1, 20).select(1, 1).zero_();
   CHECK(refine::energy_terms(joints, dropped, mask_of({1}), kFps).ori.item<double>() < 1e-20);
   CHECK(refine::energy_terms(joints, dropped, mask_of({1}), kFps).acc.item<double>() < 1e-20);
-  // Per-frame masks: the same as per window when every frame agrees.
+  // Per-frame masks: the same as per window when every frame agrees; a sensor present for half the frames
+  // carries half its orientation term (a mean over all frames of a term that is constant here).
   const auto per_frame = mask_of({1, 3}).unsqueeze(1).expand({1, joints.size(1), 5}).contiguous();
   CHECK(refine::energy_terms(bent, imu, per_frame, kFps).ori.item<double>() ==
         Approx(refine::energy_terms(bent, imu, mask_of({1, 3}), kFps).ori.item<double>()));
+  auto offset = joints.clone();
+  offset.select(2, 20).add_(torch::tensor({0.0, 0.05, 0.0}, torch::kDouble));
+  auto half = torch::zeros({1, joints.size(1), 5}, torch::kDouble);
+  half.narrow(1, 0, joints.size(1) / 2).select(2, 1).fill_(1.0);
+  const double full_ori = refine::energy_terms(offset, imu, mask_of({1}), kFps).ori.item<double>();
+  const double half_ori = refine::energy_terms(offset, imu, half, kFps).ori.item<double>();
+  CHECK(half_ori > 0.3 * full_ori);
+  CHECK(half_ori < 0.7 * full_ori);
 
   refine::RefineConfig cfg;
   const double e = refine::energy(bent, imu, all, kFps, cfg).item<double>();
@@ -232,7 +241,7 @@ TEST_CASE("refine_latents: L-BFGS brings a perturbed latent back to the energy o
   CHECK(z.sizes() == z0.sizes());
   CHECK(st.windows == 2);
   CHECK(st.evaluations > 1);
-  CHECK(st.evaluations <= cfg.max_iters * 5 / 4 + 1);
+  CHECK(st.evaluations <= cfg.max_iters * 5 / 4 + 25);  // max_eval, plus at most one line search's overrun
   CHECK(st.energy_before > 0);
   INFO("energy " << st.energy_before << " -> " << st.energy_after);
   CHECK(st.energy_after < 0.05 * st.energy_before);
@@ -279,6 +288,8 @@ TEST_CASE("a refined capture evaluation: lower energy, the cost reported, encode
   m.vqvae = vq.model;
   m.mean = vq.mean;
   m.std = vq.std;
+  m.encoder->train();  // both modes must come back as they were
+  m.vqvae->train();
   capture::CaptureEvalOptions opt;
   opt.setups = capture::parse_setups("LW,all");
   const auto plain = capture::evaluate_capture(m, ds.val, kFps, opt);
@@ -295,8 +306,8 @@ TEST_CASE("a refined capture evaluation: lower energy, the cost reported, encode
   CHECK(j["refine"]["cost"]["ms_per_window"].get<double>() > 0);
   CHECK(refined.to_markdown().find("refinement: energy") != std::string::npos);
   CHECK(plain.to_json().count("refine") == 0);
-  // The module's training flags come back as they were.
-  CHECK_FALSE(m.vqvae->is_training());
+  CHECK(m.encoder->is_training());
+  CHECK(m.vqvae->is_training());
   for (const auto& p : m.vqvae->parameters()) CHECK(p.requires_grad());
 
   capture::CaptureModel base;

@@ -13,6 +13,7 @@
 
 #include "pipeline/capture/capture_model.h"
 #include "pipeline/capture/imu_setups.h"
+#include "pipeline/refine/refine.h"
 
 namespace ego4o::core {
 class PoseMetrics;

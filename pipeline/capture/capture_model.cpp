@@ -238,14 +238,32 @@ std::string to_string(CodeDecoding d) {
 }
 
 namespace {
+// Puts modules in eval mode for its lifetime and gives each its own mode back, also when inference throws.
+class EvalMode {
+ public:
+  explicit EvalMode(std::vector<torch::nn::Module*> modules) : modules_(std::move(modules)) {
+    for (auto* m : modules_) {
+      training_.push_back(m->is_training());
+      m->eval();
+    }
+  }
+  ~EvalMode() {
+    for (size_t i = 0; i < modules_.size(); ++i) modules_[i]->train(training_[i]);
+  }
+  EvalMode(const EvalMode&) = delete;
+  EvalMode& operator=(const EvalMode&) = delete;
+
+ private:
+  std::vector<torch::nn::Module*> modules_;
+  std::vector<bool> training_;
+};
+
 // The encoder over the whole window, then the decoder over all codes (tail_frames == 0) or only the codes
 // the last tail_frames frames depend on (VqvaeConfig::decoder_context_codes). -> normalised features.
 at::Tensor encoder_features(CaptureModel& m, const at::Tensor& imu, const at::Tensor& active, CodeDecoding decoding,
                             const at::Tensor& text, const at::Tensor& image, int64_t tail_frames) {
   if (!m.encoder || !m.vqvae) throw std::logic_error("predict_features: encoder model not loaded");
-  const bool enc_training = m.encoder->is_training(), vq_training = m.vqvae->is_training();
-  m.encoder->eval();
-  m.vqvae->eval();
+  const EvalMode eval_mode({m.encoder.ptr().get(), m.vqvae.get()});
   auto logits = m.encoder->forward(build_imu_tokens(imu, active), text, image);  // [B, P, T', K]
   if (tail_frames > 0) {
     const auto& vc = m.vqvae->config();
@@ -255,8 +273,6 @@ at::Tensor encoder_features(CaptureModel& m, const at::Tensor& imu, const at::Te
     if (need < have) logits = logits.narrow(2, have - need, need);
   }
   auto out = m.vqvae->decode_latents(latents_from_logits(*m.vqvae, logits, decoding));
-  m.encoder->train(enc_training);
-  m.vqvae->train(vq_training);
   return tail_frames > 0 ? out.narrow(1, out.size(1) - tail_frames, tail_frames) : out;
 }
 }  // namespace
@@ -266,11 +282,8 @@ at::Tensor predict_features(CaptureModel& m, const at::Tensor& imu, const at::Te
   torch::NoGradGuard ng;
   if (m.kind == CaptureKind::kEncoder) return encoder_features(m, imu, active, decoding, text, image, 0);
   if (!m.baseline) throw std::logic_error("predict_features: baseline model not loaded");
-  const bool training = m.baseline->is_training();
-  m.baseline->eval();
-  auto out = m.baseline->forward(build_baseline_inputs(imu, active));
-  m.baseline->train(training);
-  return out;
+  const EvalMode eval_mode({m.baseline.ptr().get()});
+  return m.baseline->forward(build_baseline_inputs(imu, active));
 }
 
 at::Tensor predict_features_refined(CaptureModel& m, const at::Tensor& imu, const at::Tensor& active,
@@ -280,9 +293,7 @@ at::Tensor predict_features_refined(CaptureModel& m, const at::Tensor& imu, cons
     throw std::logic_error(
         "refinement needs an encoder model: it optimises the VQ-VAE latent, which a baseline has not");
   }
-  const bool enc_training = m.encoder->is_training(), vq_training = m.vqvae->is_training();
-  m.encoder->eval();
-  m.vqvae->eval();
+  const EvalMode eval_mode({m.encoder.ptr().get(), m.vqvae.get()});
   at::Tensor z0;
   {
     torch::NoGradGuard ng;
@@ -297,10 +308,7 @@ at::Tensor predict_features_refined(CaptureModel& m, const at::Tensor& imu, cons
   const auto z = refine::refine_latents(decode, z0, imu, active, fps, cfg, &st);
   if (stats) stats->add(st);
   torch::NoGradGuard ng;
-  auto out = m.vqvae->decode_latents(z);
-  m.encoder->train(enc_training);
-  m.vqvae->train(vq_training);
-  return out;
+  return m.vqvae->decode_latents(z);
 }
 
 at::Tensor predict_features_tail(CaptureModel& m, const at::Tensor& imu, const at::Tensor& active, int64_t tail_frames,

@@ -27,13 +27,24 @@ namespace ego4o::refine {
 //        offset turned by the measured orientation), by the synthetic IMUs' stencil
 //        (imu::stencil_frames: a 1/15 s span), against the measured acceleration; both divided by 30, the
 //        scale the models see (conventions.md "IMUs"), over the frames where the full stencil fits.
-// Squared L2 as in the paper (the code release: SmoothL1 on the orientation term only).
+// Squared L2 as in the paper (the code release: SmoothL1 on the orientation term only). Where this differs from
+// both (ego4o-code.md §4): the target of a limb bone is R times its SMPL rest direction (the release compares
+// fixed axes, R e_x, -R e_x, -R e_y; the paper M R [0, 1, 0]); terms are means over frames (the paper: sums), so
+// the weights do not depend on the window length; a sample counts when its rotation is not all zero (the
+// release: det R > 0.1).
+// Known bias: the dataset's joints, and so the decoded ones, are on HumanML3D's uniform skeleton, whose root
+// path is scaled by target / subject leg length, while the measured accelerations come from the subject's own
+// body. On the evaluation split's ground truth with clean IMUs L_r is about 0 but L_a is not: the best scale of
+// the decoded accelerations is 0.83 (head) to 0.97 (pockets) on average over windows, sd 0.16 (a read-only
+// review's numpy, session 13). Small at lambda_acc 0.01.
 struct RefineConfig {
   double lambda_acc = 0.01;  // the seed's lambda_a (accelerations are noisy, hence the small weight)
   double lambda_ori = 1.0;   // the seed's lambda_r
   // torch::optim::LBFGS with the seed's settings: lr 1, tolerance 1e-6, history 200, strong Wolfe line
-  // search, at most 1000 iterations offline. The code release runs 50 (lr 0.5, history 20).
-  int max_iters = 1000;
+  // search. Iterations: the code release's 50 (it uses lr 0.5, history 20). The paper's offline bound is 1000,
+  // which on our data fits the IMU noise and loses most of the gain (docs/RESULTS.md, "Runtime refinement").
+  // As in PyTorch, energy evaluations are capped at 1.25 x max_iters, and that cap is usually what stops a run.
+  int max_iters = 50;
   double lr = 1.0;
   double tolerance_change = 1e-6;
   int history = 200;
@@ -69,8 +80,10 @@ struct RefineStats {
   nlohmann::json to_json() const;  // means per window
 };
 
-// One L-BFGS run on the sum of the windows' energies (the windows are independent; the code release
-// batches them the same way), from latents0 [B, C, T'], which is not modified. Returns the refined
+// One L-BFGS run on the sum of the windows' energies, from latents0 [B, C, T'], which is not modified. The code
+// release batches windows the same way. Their energies are independent, but the run shares its step lengths,
+// curvature history and stopping tests (tolerance_change is absolute, on the sum). So a window's result depends
+// a little on the batch it is in: eval capture's --batch is part of a result's recipe. Returns the refined
 // latents (no gradient); they are never re-quantised. Gradients are enabled inside whatever the caller's
 // mode. `stats` (optional) gets the evaluations and the energy before and after.
 at::Tensor refine_latents(const JointDecoder& decode, const at::Tensor& latents0, const at::Tensor& imu,
