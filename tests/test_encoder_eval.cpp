@@ -205,21 +205,7 @@ TEST_CASE("the example scorer (numpy) reproduces the C++ metrics from a joint du
 TEST_CASE("a capture model evaluates through the same path, argmax, sampled or expected codes", "[eval]") {
   const auto ds = test::synthetic_dataset(4, 3, 16);
   auto vq = test::tiny_vqvae(test::features_of(ds.train));
-  EncoderConfig c;
-  c.d_model = 32;
-  c.layers1 = 1;
-  c.ffn1 = 32;
-  c.width2 = 16;
-  c.layers2 = 1;
-  c.ffn2 = 32;
-  c.max_token_steps = 4;
-  CaptureModel m;
-  m.kind = CaptureKind::kEncoder;
-  m.encoder_config = c;
-  m.encoder = MultiModalEncoder(c, vq.model->codebook_size());
-  m.vqvae = vq.model;
-  m.mean = vq.mean;
-  m.std = vq.std;
+  auto m = test::tiny_encoder_model(vq);
   CaptureEvalOptions opt;
   opt.setups = parse_setups("H,all");
   const auto a = evaluate_capture(m, ds.val, 30.0, opt);

@@ -3,6 +3,7 @@
 
 #include <torch/torch.h>
 
+#include "pipeline/capture/capture_model.h"
 #include "pipeline/dataset/dataset.h"
 #include "pipeline/model/recover.h"
 #include "pipeline/model/vqvae.h"
@@ -92,6 +93,26 @@ inline model::LoadedVqvae tiny_vqvae(const at::Tensor& features, uint64_t seed =
   v.mean = torch::zeros({263});
   v.std = torch::ones({263});
   return v;
+}
+
+// An untrained tiny encoder (4 token steps) in a capture model over `vq` (its mean/std), for evaluation paths.
+inline capture::CaptureModel tiny_encoder_model(const model::LoadedVqvae& vq) {
+  capture::EncoderConfig c;
+  c.d_model = 32;
+  c.layers1 = 1;
+  c.ffn1 = 32;
+  c.width2 = 16;
+  c.layers2 = 1;
+  c.ffn2 = 32;
+  c.max_token_steps = 4;
+  capture::CaptureModel m;
+  m.kind = capture::CaptureKind::kEncoder;
+  m.encoder_config = c;
+  m.encoder = capture::MultiModalEncoder(c, vq.model->codebook_size());
+  m.vqvae = vq.model;
+  m.mean = vq.mean;
+  m.std = vq.std;
+  return m;
 }
 
 inline at::Tensor features_of(const dataset::Split& s) {

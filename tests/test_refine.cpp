@@ -273,21 +273,7 @@ TEST_CASE("FrozenParameters turns gradients off for its lifetime and restores ea
 TEST_CASE("a refined capture evaluation: lower energy, the cost reported, encoder models only", "[refine]") {
   const auto ds = test::synthetic_dataset(4, 3, 16);
   auto vq = test::tiny_vqvae(test::features_of(ds.train));
-  capture::EncoderConfig c;
-  c.d_model = 32;
-  c.layers1 = 1;
-  c.ffn1 = 32;
-  c.width2 = 16;
-  c.layers2 = 1;
-  c.ffn2 = 32;
-  c.max_token_steps = 4;
-  capture::CaptureModel m;
-  m.kind = capture::CaptureKind::kEncoder;
-  m.encoder_config = c;
-  m.encoder = capture::MultiModalEncoder(c, vq.model->codebook_size());
-  m.vqvae = vq.model;
-  m.mean = vq.mean;
-  m.std = vq.std;
+  auto m = test::tiny_encoder_model(vq);
   m.encoder->train();  // both modes must come back as they were
   m.vqvae->train();
   capture::CaptureEvalOptions opt;
