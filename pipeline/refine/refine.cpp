@@ -10,6 +10,7 @@
 
 #include "pipeline/core/imu_location.h"
 #include "pipeline/core/skeleton.h"
+#include "pipeline/dataset/dataset.h"
 #include "pipeline/imu/sites.h"
 #include "pipeline/imu/synthesize.h"
 
@@ -17,7 +18,6 @@ namespace ego4o::refine {
 
 namespace {
 
-constexpr int kImuValues = 12;      // the dataset's raw layout: acc 3, R row-major 9
 constexpr double kAccScale = 30.0;  // what the models see (conventions.md "IMUs")
 
 at::Tensor vec3(const core::Vec3& v, const at::TensorOptions& o) {
@@ -32,7 +32,7 @@ void check_inputs(const at::Tensor& joints, const at::Tensor& imu, const at::Ten
   if (joints.dim() != 4 || joints.size(2) < core::kBodyJoints || joints.size(3) != 3) {
     m << "refine: joints must be [B, T, 22, 3], got " << joints.sizes();
   } else if (imu.dim() != 4 || imu.size(0) != joints.size(0) || imu.size(1) != joints.size(1) ||
-             imu.size(2) != core::kNumImuLocations || imu.size(3) != kImuValues) {
+             imu.size(2) != core::kNumImuLocations || imu.size(3) != dataset::kImuValues) {
     m << "refine: imu must be [B, T, 5, 12] matching the joints " << joints.sizes() << ", got " << imu.sizes();
   } else if (!((active.dim() == 2 && active.size(0) == joints.size(0) && active.size(1) == core::kNumImuLocations) ||
                (active.dim() == 3 && active.size(0) == joints.size(0) && active.size(1) == joints.size(1) &&
