@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include "pipeline/capture/capture_model.h"
+#include "pipeline/core/token_layout.h"
 #include "pipeline/model/recover.h"
 #include "pipeline/model/threads.h"
 
@@ -19,9 +20,9 @@ namespace ego4o::daemon {
 
 namespace {
 
-constexpr int kFramesPerStep = 4;
-constexpr int kValuesPerFrame = 9;  // acc 3 + 6D rows 6, per slot (tokenizer layout)
-constexpr float kAccScale = 30.0f;  // the token holds acc / 30 (conventions.md)
+constexpr int kFramesPerStep = core::kFramesPerToken;
+constexpr int kValuesPerFrame = core::kValuesPerFrame;                 // acc 3 + 6D rows 6, per slot (tokenizer layout)
+constexpr float kAccScale = static_cast<float>(core::kModelAccScale);  // the token holds acc / 30
 
 // The rotation R that best takes the directions a_i onto b_i (least squares, Kabsch), or nullopt when they
 // do not fix it (fewer than two independent directions).

@@ -131,7 +131,7 @@ std::vector<stream::TokenStep> synthetic_steps(int n) {
         const double t = (4.0 * s + k) / 30.0;
         const core::Mat3 R = core::rot_y(0.3 * std::sin(0.5 * t + loc)) * core::rot_x(0.4 * std::sin(2.0 * t + loc));
         const auto six = core::to_6d_rows(R);
-        float* v = st.values.data() + (loc + 1) * stream::kTokenValues + k * 9;
+        float* v = st.values.data() + (loc + 1) * stream::kTokenValues + k * stream::kValuesPerFrame;
         for (int i = 0; i < 3; ++i) v[i] = acc(rng);
         for (int i = 0; i < 6; ++i) v[3 + i] = static_cast<float>(six[i]);
       }

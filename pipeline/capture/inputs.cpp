@@ -54,7 +54,7 @@ at::Tensor build_imu_tokens(const at::Tensor& imu, const at::Tensor& active) {
   const auto a = expand_active(active, imu, "build_imu_tokens");
   // Multiplying by 0 would keep NaN/inf of an absent sensor's garbage; select instead.
   const auto raw = torch::where(a > 0, imu, torch::zeros({}, imu.options()));
-  const auto acc = raw.narrow(-1, 0, 3) / kAccScale;
+  const auto acc = raw.narrow(-1, 0, 3) / kModelAccScale;
   const auto rows = raw.narrow(-1, 3, 6);        // row-major R: its first 6 values are the first two rows
   auto per_frame = torch::cat({acc, rows}, -1);  // [B, T, 5, 9]
   per_frame = torch::cat({torch::zeros({b, t, 1, kValuesPerFrame}, per_frame.options()), per_frame}, 2);  // + root
@@ -74,7 +74,7 @@ at::Tensor build_baseline_inputs(const at::Tensor& imu, const at::Tensor& active
   const int64_t b = imu.size(0), t = imu.size(1);
   const auto a = expand_active(active, imu, "build_baseline_inputs");
   const auto raw = torch::where(a > 0, imu, torch::zeros({}, imu.options()));
-  const auto acc = (raw.narrow(-1, 0, 3) / kAccScale).reshape({b, t, 3 * core::kNumImuLocations});
+  const auto acc = (raw.narrow(-1, 0, 3) / kModelAccScale).reshape({b, t, 3 * core::kNumImuLocations});
   const auto rot = raw.narrow(-1, 3, 9).reshape({b, t, 9 * core::kNumImuLocations});
   return torch::cat({acc, rot}, -1).contiguous();
 }

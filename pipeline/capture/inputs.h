@@ -6,23 +6,24 @@
 #include <vector>
 
 #include "pipeline/core/imu_location.h"
+#include "pipeline/core/token_layout.h"
 
 namespace ego4o::capture {
 
 // Raw IMU layout of the dataset (dataset.h): [.., 5 locations (H, LW, RW, LP, RP), 12] with acc_world_mps2 (3)
 // then R_world_sensor row-major (9).
 constexpr int kImuValues = 12;
-constexpr double kAccScale = 30.0;  // the encoder and the baseline see acc / 30 (conventions.md "IMUs")
+using core::kModelAccScale;  // the encoder and the baseline see acc / 30
 
 // Tokens (conventions.md "Tokens", ego4o-code.md §2): one per 4-frame step and slot (0 root, always zero;
 // slot = location + 1), 36 values frame-major: value f * 9 + c for frame f in 0..3 of the step and
 //   c 0..2  acc_world / 30
 //   c 3..8  the first two ROWS of R_world_sensor [m00, m01, m02, m10, m11, m12] (= raw values 3..8)
 // The sequence the encoder builds from them: text at 0, image at 1, slot s of step t at 2 + 6 t + s.
-constexpr int kFramesPerToken = 4;
-constexpr int kValuesPerFrame = 9;
-constexpr int kTokenValues = kFramesPerToken * kValuesPerFrame;  // 36
-constexpr int kLeadingTokens = 2;                                // text, image
+using core::kFramesPerToken;
+using core::kTokenValues;
+using core::kValuesPerFrame;
+constexpr int kLeadingTokens = 2;  // text, image
 constexpr int token_value_index(int frame_in_step, int value) { return frame_in_step * kValuesPerFrame + value; }
 constexpr int sequence_position(int step, int slot) { return kLeadingTokens + core::kNumSlots * step + slot; }
 

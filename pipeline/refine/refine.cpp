@@ -10,6 +10,7 @@
 
 #include "pipeline/core/imu_location.h"
 #include "pipeline/core/skeleton.h"
+#include "pipeline/core/token_layout.h"
 #include "pipeline/dataset/dataset.h"
 #include "pipeline/imu/sites.h"
 #include "pipeline/imu/synthesize.h"
@@ -17,8 +18,6 @@
 namespace ego4o::refine {
 
 namespace {
-
-constexpr double kAccScale = 30.0;  // what the models see (conventions.md "IMUs")
 
 at::Tensor vec3(const core::Vec3& v, const at::TensorOptions& o) {
   return torch::tensor({v.x(), v.y(), v.z()}, torch::TensorOptions().dtype(torch::kDouble)).to(o);
@@ -97,14 +96,14 @@ EnergyTerms energy_terms(const at::Tensor& joints, const at::Tensor& imu, const 
   const int64_t n = imu::stencil_frames(fps);
   if (T > 2 * n) {
     const int64_t inner = T - 2 * n;
-    const double scale = (fps / static_cast<double>(n)) * (fps / static_cast<double>(n)) / kAccScale;
+    const double scale = (fps / static_cast<double>(n)) * (fps / static_cast<double>(n)) / core::kModelAccScale;
     for (int l = 0; l < core::kNumImuLocations; ++l) {
       const auto& site = sites[static_cast<size_t>(l)];
       auto p = joints.select(2, site.bone_joint);  // [B, T, 3]
       if (site.child_joint >= 0) p = p + site.along_bone * (joints.select(2, site.child_joint) - p);
       p = p + torch::matmul(R_meas.select(2, l), vec3(site.offset_bone_m, o));
       const auto a_dec = (p.narrow(1, 0, inner) - 2 * p.narrow(1, n, inner) + p.narrow(1, 2 * n, inner)) * scale;
-      const auto a_meas = acc_meas.select(2, l).narrow(1, n, inner) / kAccScale;
+      const auto a_meas = acc_meas.select(2, l).narrow(1, n, inner) / core::kModelAccScale;
       const auto wl = w.select(2, l), vl = valid.select(2, l);
       const auto w_acc = wl.narrow(1, n, inner) * vl.narrow(1, 0, inner) * vl.narrow(1, 2 * n, inner);
       out.acc = out.acc + ((a_dec - a_meas).pow(2).sum(-1) * w_acc).mean(1);

@@ -8,23 +8,23 @@
 
 #include "pipeline/core/imu_location.h"
 #include "pipeline/core/rotation.h"
+#include "pipeline/core/token_layout.h"
 #include "pipeline/stream/calibration.h"
 
 namespace ego4o::stream {
 
-// conventions.md "Tokens": per 4-frame step and slot, 4 frames x (acc 3 + rot 6) = 36 values,
-// frame-major: [f0 ax ay az r0..r5, f1 ..., f2 ..., f3 ...]. Rot is the first two ROWS of
-// R_world_bone (core::to_6d_rows, the Ego4o encoder's convention); acc is the free acceleration in
-// the model world divided by 30 (IMUPoser and the Ego4o code). Slots: 0 root (never an IMU, always
-// zeros), 1 H, 2 LW, 3 RW, 4 LP, 5 RP (slot = location + 1).
-constexpr int kFramesPerToken = 4;
-constexpr int kValuesPerFrame = 9;
-constexpr int kTokenValues = kFramesPerToken * kValuesPerFrame;  // 36
-constexpr int kStepValues = core::kNumSlots * kTokenValues;      // 216: one step, all slots
+// conventions.md "Tokens" (core/token_layout.h): per 4-frame step and slot, 4 frames x (acc 3 + rot 6) = 36
+// values, frame-major. Rot is the first two ROWS of R_world_bone (core::to_6d_rows, the Ego4o encoder's
+// convention); acc is the free acceleration in the model world divided by 30. Slots: 0 root (never an IMU,
+// always zeros), 1 H, 2 LW, 3 RW, 4 LP, 5 RP (slot = location + 1).
+using core::kFramesPerToken;
+using core::kTokenValues;
+using core::kValuesPerFrame;
+constexpr int kStepValues = core::kNumSlots * kTokenValues;  // 216: one step, all slots
 
 struct TokenizerConfig {
-  double acc_scale = 1.0 / 30.0;  // conventions.md "IMUs": the encoder input divides by 30
-  void validate() const;          // throws std::invalid_argument naming the field
+  double acc_scale = 1.0 / core::kModelAccScale;  // conventions.md "IMUs": the encoder input divides by 30
+  void validate() const;                          // throws std::invalid_argument naming the field
 };
 
 // One token step: the six slot tokens of frames [4 * step, 4 * step + 3].
