@@ -22,9 +22,10 @@ struct EvalArgs {
   std::string model, data, json, dump, split = "val", setups = "all", noise = "off", decoding = "argmax";
   int64_t max_windows = 0;
   int64_t batch = 32;
-  int threads = 1;          // measured fastest on the shared 2-core machine (docs/PERFORMANCE.md)
-  bool continuous = false;  // recon: bypass the quantiser
-  bool refine = false;      // capture: refine the encoder's latents against the IMUs (refine.h)
+  int threads = 1;              // measured fastest on the shared 2-core machine (docs/PERFORMANCE.md)
+  bool continuous = false;      // recon: bypass the quantiser
+  bool refine = false;          // capture: refine the encoder's latents against the IMUs (refine.h)
+  double code_temperature = 0;  // capture: > 0 replaces the encoder model's own (EncoderConfig::code_temperature)
   refine::RefineConfig refine_cfg;
 };
 
@@ -61,6 +62,12 @@ int run_capture(const EvalArgs& a) {
   auto m = capture::load_capture_model(a.model);
   if (a.refine && m->kind != capture::CaptureKind::kEncoder) {  // before the dataset is read
     throw std::invalid_argument(a.model + ": --refine needs an encoder model (it optimises the VQ-VAE latent)");
+  }
+  if (a.code_temperature > 0) {
+    if (m->kind != capture::CaptureKind::kEncoder) {
+      throw std::invalid_argument(a.model + ": --code-temperature needs an encoder model (a baseline has no codes)");
+    }
+    m->code_temperature = a.code_temperature;
   }
   const auto d = dataset::load_dataset(a.data);
   capture::CaptureEvalOptions opt;
@@ -128,10 +135,21 @@ void add_eval_command(CLI::App& app, int& rc) {
       ->check(CLI::PositiveNumber)
       ->needs(refine)
       ->capture_default_str();
+  cap->add_option("--code-temperature", args->code_temperature,
+                  "Divide the encoder's logits by this before expected or sample decoding (default: the model's "
+                  "own, its encoder config's code_temperature)")
+      ->check(CLI::PositiveNumber);
   cap->add_option("--batch", args->batch, "Windows per forward pass (and per L-BFGS run with --refine)")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
-  cap->callback([args, &rc] { rc = run_capture(*args); });
+  cap->callback([args, &rc] {
+    // A setting that would silently change nothing is a usage error, as a refinement setting without --refine.
+    if (args->code_temperature > 0 && args->decoding == "argmax") {
+      throw CLI::ValidationError("--code-temperature",
+                                 "argmax decoding does not depend on it (add --decoding expected or sample)");
+    }
+    rc = run_capture(*args);
+  });
 }
 
 }  // namespace ego4o::daemon

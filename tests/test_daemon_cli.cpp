@@ -183,6 +183,11 @@ TEST_CASE("ego4o control sends one command and prints the reply; usage errors ex
                (dir / "refine.out").string(), (dir / "refine.err").string());
   REQUIRE(refine.wait(10.0) == std::optional<int>(2));
   CHECK_THAT(test::read_text(dir / "refine.err"), Catch::Contains("--refine-iters requires --refine"));
+  // So is a code temperature under argmax decoding (the default), which it cannot change.
+  Child hot({kExe, "eval", "capture", "--model", "models/default", "--data", dir.string(), "--code-temperature", "1.5"},
+            (dir / "hot.out").string(), (dir / "hot.err").string());
+  REQUIRE(hot.wait(10.0) == std::optional<int>(2));
+  CHECK_THAT(test::read_text(dir / "hot.err"), Catch::Contains("--code-temperature") && Catch::Contains("argmax"));
 }
 
 TEST_CASE("startup errors exit 1 and name the key or the endpoint", "[daemon][integration][cli]") {

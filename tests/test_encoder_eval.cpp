@@ -231,6 +231,46 @@ TEST_CASE("a capture model evaluates through the same path, argmax, sampled or e
   CHECK_THROWS_AS(parse_code_decoding("mean"), std::invalid_argument);
 }
 
+TEST_CASE("the code temperature divides the logits before expected and sampled decoding, not argmax", "[eval]") {
+  const auto ds = test::synthetic_dataset(4, 3, 16);
+  auto vq = test::tiny_vqvae(test::features_of(ds.train));
+  const auto& v = *vq.model;
+  torch::manual_seed(3);
+  const auto logits = 4.0 * torch::randn({2, 6, 3, 16});
+  for (const double t : {0.5, 1.5, 3.0}) {
+    CHECK(torch::allclose(latents_from_logits(v, logits, CodeDecoding::kExpected, t),
+                          codes_to_latents(torch::softmax(logits / t, -1), v), 1e-5, 1e-6));
+    CHECK(torch::equal(latents_from_logits(v, logits, CodeDecoding::kArgmax, t),
+                       latents_from_logits(v, logits, CodeDecoding::kArgmax)));
+  }
+  // Hot: every code weighs the same, the latent is each part's codebook mean. Cold: the argmax code.
+  CHECK(torch::allclose(latents_from_logits(v, logits, CodeDecoding::kExpected, 1e6),
+                        codes_to_latents(torch::full({2, 6, 3, 16}, 1.0 / 16), v), 1e-4, 1e-5));
+  CHECK(torch::allclose(latents_from_logits(v, logits, CodeDecoding::kExpected, 1e-4),
+                        latents_from_logits(v, logits, CodeDecoding::kArgmax), 1e-4, 1e-5));
+  torch::manual_seed(9);
+  const auto cold = latents_from_logits(v, logits, CodeDecoding::kSample, 1e-6);  // sampling at T -> 0 is argmax
+  CHECK(torch::equal(cold, latents_from_logits(v, logits, CodeDecoding::kArgmax)));
+  CHECK_THROWS_AS(latents_from_logits(v, logits, CodeDecoding::kExpected, 0.0), std::invalid_argument);
+
+  // The model's temperature reaches every prediction and the report says which it was.
+  auto m = test::tiny_encoder_model(vq);
+  CHECK(m.code_temperature == 1.0);
+  CaptureEvalOptions opt;
+  opt.setups = parse_setups("LW+RW");
+  opt.decoding = CodeDecoding::kExpected;
+  const auto plain = evaluate_capture(m, ds.val, 30.0, opt);
+  CHECK(plain.model.find("(expected codes)") != std::string::npos);
+  CHECK(plain.to_json()["code_temperature"] == 1.0);
+  m.code_temperature = 2.0;
+  const auto hot = evaluate_capture(m, ds.val, 30.0, opt);
+  CHECK(hot.model.find("(expected codes, temperature 2)") != std::string::npos);
+  CHECK(hot.to_json()["code_temperature"] == 2.0);
+  CHECK(hot.setups[0].mpjpe_mm != plain.setups[0].mpjpe_mm);
+  opt.decoding = CodeDecoding::kArgmax;
+  CHECK(evaluate_capture(m, ds.val, 30.0, opt).model.find("temperature") == std::string::npos);
+}
+
 TEST_CASE("VQ-VAE reconstruction evaluation: overall and per description", "[eval]") {
   const auto ds = test::synthetic_dataset(4, 6, 16);
   auto vq = test::tiny_vqvae(test::features_of(ds.train));

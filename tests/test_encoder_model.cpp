@@ -185,6 +185,8 @@ TEST_CASE("encoder configs: presets load, unknown keys and bad values are reject
   CHECK_THROWS_WITH(parse_encoder_config("loss: joint\n", "x.yaml"), Catch::Contains("loss"));
   CHECK_THROWS_WITH(parse_encoder_config("recon_latents: soft\n", "x.yaml"), Catch::Contains("recon_latents"));
   CHECK_THROWS_WITH(parse_encoder_config("joint_loss_weight: -1\n", "x.yaml"), Catch::Contains("joint_loss_weight"));
+  CHECK_THROWS_WITH(parse_encoder_config("code_temperature: 0\n", "x.yaml"), Catch::Contains("code_temperature"));
+  CHECK(parse_encoder_config("name: old\n", "x.yaml").code_temperature == 1.0);  // configs from before the key
   CHECK_THROWS_WITH(parse_encoder_config("train:\n  setups: H,XX\n", "x.yaml"), Catch::Contains("train.setups"));
   CHECK_THROWS_WITH(parse_encoder_config("train:\n  lrate: 1\n", "x.yaml"), Catch::Contains("lrate"));
   CHECK_THROWS_WITH(parse_baseline_config("hidden: 0\n", "b.yaml"), Catch::Contains("hidden"));
@@ -202,6 +204,7 @@ TEST_CASE("encoder configs: presets load, unknown keys and bad values are reject
   c.lambda = 0.001;
   c.recon_latents = "expected";
   c.joint_loss_weight = 40.0;
+  c.code_temperature = 1.5;
   c.train.setups = "H,LW+RW";
   c.train.lr_schedule = "cosine";
   c.train.lr_min = 1e-5;
@@ -212,6 +215,7 @@ TEST_CASE("encoder configs: presets load, unknown keys and bad values are reject
   CHECK(back.loss == EncoderLoss::kPaper);
   CHECK(back.recon_latents == "expected");
   CHECK(back.joint_loss_weight == 40.0);
+  CHECK(back.code_temperature == 1.5);
   CHECK(back.train.lr_schedule == "cosine");
   CHECK(back.train.lr_min == 1e-5);
   CHECK(back.train.weight_ema == 0.999);

@@ -148,6 +148,8 @@ EncoderConfig read_encoder_config(core::ConfigReader& r, const EncoderConfig& ba
           "must be 'gumbel' or 'expected', got '" + c.recon_latents + "'");
   r.get("joint_loss_weight", c.joint_loss_weight);
   r.check(c.joint_loss_weight >= 0, "joint_loss_weight", "must be >= 0");
+  r.get("code_temperature", c.code_temperature);
+  r.check(c.code_temperature > 0 && c.code_temperature <= 100, "code_temperature", "must be in (0, 100]");
   c.train = read_train(r.child("train"), c.train);
   r.finish();
   return c;
@@ -186,6 +188,7 @@ std::string encoder_config_to_yaml(const EncoderConfig& c) {
   e << YAML::Key << "lambda" << YAML::Value << c.lambda;
   e << YAML::Key << "recon_latents" << YAML::Value << c.recon_latents;
   e << YAML::Key << "joint_loss_weight" << YAML::Value << c.joint_loss_weight;
+  e << YAML::Key << "code_temperature" << YAML::Value << c.code_temperature;
   emit_train(e, c.train);
   e << YAML::EndMap;
   return std::string(e.c_str()) + "\n";
@@ -216,6 +219,7 @@ void encoder_config_to_json(const EncoderConfig& c, nlohmann::json& j) {
        {"lambda", c.lambda},
        {"recon_latents", c.recon_latents},
        {"joint_loss_weight", c.joint_loss_weight},
+       {"code_temperature", c.code_temperature},
        {"train", train_json(c.train)}};
 }
 

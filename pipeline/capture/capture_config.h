@@ -65,6 +65,10 @@ struct EncoderConfig {
   // x MSE of root-relative joints (m) from recover_from_ric(decoded), beside the CE and the reconstruction
   // term, as in the VQ-VAE's and the baseline's losses (0 = off, as in the code release).
   double joint_loss_weight = 0.0;
+  // Inference only (training ignores it): the logits are divided by it before `sample` or `expected` decoding
+  // (argmax is unchanged). Above 1 it softens an encoder that is overconfident on subjects it has not seen;
+  // calibrated by subject fold in docs/RESULTS.md ("Code temperature"). 1 = the paper's softmax.
+  double code_temperature = 1.0;
   CaptureTrainSettings train;
 };
 

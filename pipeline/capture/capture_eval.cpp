@@ -137,6 +137,7 @@ json CaptureReport::to_json() const {
       {"seconds", seconds}, {"setups", json::object()}};
   // The layout: {"setups": {"H": {...}, ..., "all": {...}}, "mean": {...}} (mean over the 24).
   if (!decoding.empty()) j["decoding"] = decoding;
+  if (code_temperature > 0) j["code_temperature"] = code_temperature;
   for (const auto& s : setups) j["setups"][s.name] = capture::to_json(s);
   if (mean_paper) j["mean"] = capture::to_json(*mean_paper);
   if (refine) j["refine"] = {{"config", refine->to_json()}, {"cost", refine_stats.to_json()}};
@@ -249,10 +250,17 @@ CaptureReport evaluate_capture(CaptureModel& model, const dataset::Split& split,
   if (model.kind == CaptureKind::kBaseline && !model.baseline_config.name.empty())
     name += " " + model.baseline_config.name;
   // The decoding moves the encoder's numbers by 10-20 mm (docs/RESULTS.md): always say which one.
-  if (model.kind == CaptureKind::kEncoder) name += " (" + to_string(opt.decoding) + " codes)";
+  if (model.kind == CaptureKind::kEncoder) {
+    const bool tempered = opt.decoding != CodeDecoding::kArgmax && model.code_temperature != 1.0;
+    name += " (" + to_string(opt.decoding) + " codes" +
+            (tempered ? fmt::format(", temperature {:g}", model.code_temperature) : std::string()) + ")";
+  }
   if (opt.refine) name += fmt::format(", refined ({} L-BFGS iterations at most)", opt.refine->max_iters);
   auto rep = evaluate_capture(f, model.mean, model.std, model.frames_multiple(), split, fps, opt, name);
-  if (model.kind == CaptureKind::kEncoder) rep.decoding = to_string(opt.decoding);
+  if (model.kind == CaptureKind::kEncoder) {
+    rep.decoding = to_string(opt.decoding);
+    rep.code_temperature = model.code_temperature;
+  }
   if (opt.refine) {
     rep.refine = opt.refine;
     rep.refine_stats = refine_stats;

@@ -175,6 +175,7 @@ std::shared_ptr<CaptureModel> load_capture_model(const std::string& dir_str) {
     m->mean = vq.mean;
     m->std = vq.std;
     m->encoder_config = load_encoder_config((dir / kEncoderSubdir / "config.yaml").string());
+    m->code_temperature = m->encoder_config.code_temperature;
     m->encoder = MultiModalEncoder(m->encoder_config, vq.model->codebook_size());
     model::load_module_weights(*m->encoder, (dir / kEncoderSubdir / "weights.pt").string());
     m->encoder->eval();
@@ -206,14 +207,17 @@ std::string find_vqvae_dir(const std::string& dir_str) {
   throw std::runtime_error((dir / kCaptureInfoFile).string() + ": kind '" + kind + "' holds no VQ-VAE");
 }
 
-at::Tensor latents_from_logits(const model::VqvaeImpl& vqvae, const at::Tensor& logits, CodeDecoding decoding) {
+at::Tensor latents_from_logits(const model::VqvaeImpl& vqvae, const at::Tensor& logits, CodeDecoding decoding,
+                               double temperature) {
+  if (!(temperature > 0)) throw std::invalid_argument("latents_from_logits: temperature must be > 0");
+  const auto scaled = temperature == 1.0 ? logits : logits / temperature;
   switch (decoding) {
     case CodeDecoding::kArgmax:
       return vqvae.dequantize(argmax_codes(logits));
     case CodeDecoding::kSample:
-      return vqvae.dequantize(sampled_codes(logits));
+      return vqvae.dequantize(sampled_codes(scaled));
     case CodeDecoding::kExpected:
-      return codes_to_latents(torch::softmax(logits, -1), vqvae);
+      return codes_to_latents(torch::softmax(scaled, -1), vqvae);
   }
   throw std::logic_error("latents_from_logits: unknown decoding");
 }
@@ -272,7 +276,7 @@ at::Tensor encoder_features(CaptureModel& m, const at::Tensor& imu, const at::Te
     const int64_t have = logits.size(2);
     if (need < have) logits = logits.narrow(2, have - need, need);
   }
-  auto out = m.vqvae->decode_latents(latents_from_logits(*m.vqvae, logits, decoding));
+  auto out = m.vqvae->decode_latents(latents_from_logits(*m.vqvae, logits, decoding, m.code_temperature));
   return tail_frames > 0 ? out.narrow(1, out.size(1) - tail_frames, tail_frames) : out;
 }
 }  // namespace
@@ -297,7 +301,7 @@ at::Tensor predict_features_refined(CaptureModel& m, const at::Tensor& imu, cons
   at::Tensor z0;
   {
     torch::NoGradGuard ng;
-    z0 = latents_from_logits(*m.vqvae, m.encoder->forward(build_imu_tokens(imu, active)), decoding);
+    z0 = latents_from_logits(*m.vqvae, m.encoder->forward(build_imu_tokens(imu, active)), decoding, m.code_temperature);
   }
   const auto mean = m.mean.to(torch::kFloat), stdv = m.std.to(torch::kFloat);
   refine::FrozenParameters frozen(*m.vqvae);

@@ -45,8 +45,10 @@ std::string to_string(CaptureKind kind);  // "encoder" | "baseline"
 enum class CodeDecoding { kArgmax, kSample, kExpected };
 CodeDecoding parse_code_decoding(const std::string& name);  // "argmax" | "sample" | "expected"; throws otherwise
 std::string to_string(CodeDecoding decoding);
-// The latents [B, P*d, T'] the decoder reads, from the encoder's logits [B, P, T', K].
-at::Tensor latents_from_logits(const model::VqvaeImpl& vqvae, const at::Tensor& logits, CodeDecoding decoding);
+// The latents [B, P*d, T'] the decoder reads, from the encoder's logits [B, P, T', K] divided by
+// `temperature` (> 0; EncoderConfig::code_temperature; argmax does not depend on it).
+at::Tensor latents_from_logits(const model::VqvaeImpl& vqvae, const at::Tensor& logits, CodeDecoding decoding,
+                               double temperature = 1.0);
 
 // A loaded model, shared and read-only at inference (modules in eval mode).
 struct CaptureModel {
@@ -59,6 +61,9 @@ struct CaptureModel {
   MultiModalEncoder encoder{nullptr};
   std::shared_ptr<model::VqvaeImpl> vqvae;  // frozen
   std::string vqvae_dir;
+  // What every predict_* call divides the logits by: encoder_config.code_temperature at load; a caller may set
+  // another (`eval capture --code-temperature`) before predicting.
+  double code_temperature = 1.0;
   // kind == kBaseline
   BaselineConfig baseline_config;
   ImuPoserBaseline baseline{nullptr};

@@ -640,6 +640,7 @@ CaptureTrainResult train_encoder(const EncoderConfig& cfg, const model::LoadedVq
     auto m = std::make_shared<CaptureModel>();
     m->kind = CaptureKind::kEncoder;
     m->encoder_config = cfg;
+    m->code_temperature = cfg.code_temperature;
     m->encoder = enc;
     m->vqvae = vq.model;
     m->vqvae_dir = vq.dir;
