@@ -271,6 +271,16 @@ TEST_CASE("the code temperature divides the logits before expected and sampled d
   CHECK(evaluate_capture(m, ds.val, 30.0, opt).model.find("temperature") == std::string::npos);
 }
 
+TEST_CASE("the shipped model loads with its calibrated code temperature", "[eval]") {
+  const auto m = load_capture_model(std::string(EGO4O_SOURCE_DIR) + "/models/default");
+  REQUIRE(m->kind == CaptureKind::kEncoder);
+  CHECK(m->code_temperature == 1.25);  // docs/RESULTS.md "Code temperature"; the daemon decodes with it
+  CHECK(m->encoder_config.code_temperature == 1.25);
+  const auto f = predict_features(*m, torch::zeros({1, 16, 5, 12}), torch::ones({1, 5}), CodeDecoding::kExpected);
+  CHECK(f.sizes() == at::IntArrayRef({1, 16, 263}));
+  CHECK(torch::isfinite(f).all().item<bool>());
+}
+
 TEST_CASE("VQ-VAE reconstruction evaluation: overall and per description", "[eval]") {
   const auto ds = test::synthetic_dataset(4, 6, 16);
   auto vq = test::tiny_vqvae(test::features_of(ds.train));

@@ -171,6 +171,10 @@ TEST_CASE("encoder configs: presets load, unknown keys and bad values are reject
   wide.width2 = cpu.width2;
   wide.ffn1 = cpu.ffn1;
   wide.ffn2 = cpu.ffn2;
+  // The code temperature is calibrated per model (docs/RESULTS.md "Code temperature"); the wide one's is not.
+  CHECK(cpu.code_temperature == 1.25);
+  CHECK(wide.code_temperature == 1.0);
+  wide.code_temperature = cpu.code_temperature;
   CHECK(encoder_config_to_yaml(wide) == encoder_config_to_yaml(cpu));
   const auto base = load_baseline_config(root + "/configs/model/baseline-cpu.yaml");
   CHECK(base.hidden > 0);

@@ -19,6 +19,7 @@ loss: code
 lambda: 10.0                    # x feature MSE through the decoder; measured 1 / 10 and the paper's form (docs/RESULTS.md)
 recon_latents: gumbel           # the paper's hard Gumbel; 'expected' measured level at 800 steps, worse with argmax
 joint_loss_weight: 400.0        # x root-relative joint MSE (m^2), 40x the feature term's weight as in the baseline; measured (docs/RESULTS.md)
+code_temperature: 1.25          # inference only: logits / 1.25 before expected decoding; calibrated by subject fold (docs/RESULTS.md)
 train:
   lr: 3.0e-4                    # higher than the paper's 1e-4: a short run
   batch: 16

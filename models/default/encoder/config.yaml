@@ -18,6 +18,7 @@ loss: code
 lambda: 10
 recon_latents: gumbel
 joint_loss_weight: 400
+code_temperature: 1.25
 train:
   lr: 0.00029999999999999997
   lr_schedule: constant
