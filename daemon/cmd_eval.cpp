@@ -25,7 +25,7 @@ struct EvalArgs {
   int threads = 1;              // measured fastest on the shared 2-core machine (docs/PERFORMANCE.md)
   bool continuous = false;      // recon: bypass the quantiser
   bool refine = false;          // capture: refine the encoder's latents against the IMUs (refine.h)
-  double code_temperature = 0;  // capture: > 0 replaces the encoder model's own (EncoderConfig::code_temperature)
+  double code_temperature = 0;  // capture: 0 = not given (the model's own); else replaces it
   refine::RefineConfig refine_cfg;
 };
 
@@ -138,7 +138,7 @@ void add_eval_command(CLI::App& app, int& rc) {
   cap->add_option("--code-temperature", args->code_temperature,
                   "Divide the encoder's logits by this before expected or sample decoding (default: the model's "
                   "own, its encoder config's code_temperature)")
-      ->check(CLI::PositiveNumber);
+      ->check(CLI::Range(capture::kMinCodeTemperature, capture::kMaxCodeTemperature));
   cap->add_option("--batch", args->batch, "Windows per forward pass (and per L-BFGS run with --refine)")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
@@ -146,7 +146,8 @@ void add_eval_command(CLI::App& app, int& rc) {
     // A setting that would silently change nothing is a usage error, as a refinement setting without --refine.
     if (args->code_temperature > 0 && args->decoding == "argmax") {
       throw CLI::ValidationError("--code-temperature",
-                                 "argmax decoding does not depend on it (add --decoding expected or sample)");
+                                 "argmax decoding does not depend on it (it applies to an encoder's --decoding "
+                                 "expected or sample)");
     }
     rc = run_capture(*args);
   });

@@ -268,7 +268,9 @@ TEST_CASE("the code temperature divides the logits before expected and sampled d
   CHECK(hot.to_json()["code_temperature"] == 2.0);
   CHECK(hot.setups[0].mpjpe_mm != plain.setups[0].mpjpe_mm);
   opt.decoding = CodeDecoding::kArgmax;
-  CHECK(evaluate_capture(m, ds.val, 30.0, opt).model.find("temperature") == std::string::npos);
+  const auto arg = evaluate_capture(m, ds.val, 30.0, opt);
+  CHECK(arg.model.find("temperature") == std::string::npos);
+  CHECK_FALSE(arg.to_json().contains("code_temperature"));  // argmax does not depend on it
 }
 
 TEST_CASE("the shipped model loads with its calibrated code temperature", "[eval]") {

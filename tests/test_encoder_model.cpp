@@ -190,6 +190,7 @@ TEST_CASE("encoder configs: presets load, unknown keys and bad values are reject
   CHECK_THROWS_WITH(parse_encoder_config("recon_latents: soft\n", "x.yaml"), Catch::Contains("recon_latents"));
   CHECK_THROWS_WITH(parse_encoder_config("joint_loss_weight: -1\n", "x.yaml"), Catch::Contains("joint_loss_weight"));
   CHECK_THROWS_WITH(parse_encoder_config("code_temperature: 0\n", "x.yaml"), Catch::Contains("code_temperature"));
+  CHECK_THROWS_WITH(parse_encoder_config("code_temperature: 101\n", "x.yaml"), Catch::Contains("[0.01, 100]"));
   CHECK(parse_encoder_config("name: old\n", "x.yaml").code_temperature == 1.0);  // configs from before the key
   CHECK_THROWS_WITH(parse_encoder_config("train:\n  setups: H,XX\n", "x.yaml"), Catch::Contains("train.setups"));
   CHECK_THROWS_WITH(parse_encoder_config("train:\n  lrate: 1\n", "x.yaml"), Catch::Contains("lrate"));

@@ -296,6 +296,14 @@ TEST_CASE("a refined capture evaluation: lower energy, the cost reported, encode
   CHECK(m.vqvae->is_training());
   for (const auto& p : m.vqvae->parameters()) CHECK(p.requires_grad());
 
+  // The optimiser starts from the model's decoding at its code temperature.
+  opt.decoding = capture::CodeDecoding::kExpected;
+  const auto cool = capture::evaluate_capture(m, ds.val, kFps, opt);
+  m.code_temperature = 4.0;
+  const auto warm = capture::evaluate_capture(m, ds.val, kFps, opt);
+  CHECK(warm.refine_stats.energy_before != cool.refine_stats.energy_before);
+  CHECK(warm.to_json()["code_temperature"] == 4.0);
+
   capture::CaptureModel base;
   base.kind = capture::CaptureKind::kBaseline;
   CHECK_THROWS_WITH(capture::evaluate_capture(base, ds.val, kFps, opt), Catch::Contains("needs an encoder model"));

@@ -1,6 +1,7 @@
 // Encoder and baseline configurations: YAML reading with validation, YAML and JSON writing.
 #include "pipeline/capture/capture_config.h"
 
+#include <fmt/format.h>
 #include <yaml-cpp/yaml.h>
 
 #include <fstream>
@@ -149,7 +150,8 @@ EncoderConfig read_encoder_config(core::ConfigReader& r, const EncoderConfig& ba
   r.get("joint_loss_weight", c.joint_loss_weight);
   r.check(c.joint_loss_weight >= 0, "joint_loss_weight", "must be >= 0");
   r.get("code_temperature", c.code_temperature);
-  r.check(c.code_temperature > 0 && c.code_temperature <= 100, "code_temperature", "must be in (0, 100]");
+  r.check(c.code_temperature >= kMinCodeTemperature && c.code_temperature <= kMaxCodeTemperature, "code_temperature",
+          fmt::format("must be in [{:g}, {:g}]", kMinCodeTemperature, kMaxCodeTemperature));
   c.train = read_train(r.child("train"), c.train);
   r.finish();
   return c;

@@ -67,10 +67,15 @@ struct EncoderConfig {
   double joint_loss_weight = 0.0;
   // Inference only (training ignores it): the logits are divided by it before `sample` or `expected` decoding
   // (argmax is unchanged). Above 1 it softens an encoder that is overconfident on subjects it has not seen;
-  // calibrated by subject fold in docs/RESULTS.md ("Code temperature"). 1 = the paper's softmax.
+  // calibrated by subject fold in docs/RESULTS.md ("Code temperature"). 1 = the paper's softmax. Bounded to
+  // [0.01, 100] (kMinCodeTemperature, kMaxCodeTemperature): beyond, the softmax is argmax or uniform to float
+  // precision, and far below it the scaled logits overflow.
   double code_temperature = 1.0;
   CaptureTrainSettings train;
 };
+
+inline constexpr double kMinCodeTemperature = 0.01;
+inline constexpr double kMaxCodeTemperature = 100.0;
 
 // IMUPoser's network (imu-synthesis.md §3), retrained on our data as the peer baseline.
 struct BaselineConfig {

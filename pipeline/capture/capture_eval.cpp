@@ -259,7 +259,7 @@ CaptureReport evaluate_capture(CaptureModel& model, const dataset::Split& split,
   auto rep = evaluate_capture(f, model.mean, model.std, model.frames_multiple(), split, fps, opt, name);
   if (model.kind == CaptureKind::kEncoder) {
     rep.decoding = to_string(opt.decoding);
-    rep.code_temperature = model.code_temperature;
+    if (opt.decoding != CodeDecoding::kArgmax) rep.code_temperature = model.code_temperature;  // argmax has none
   }
   if (opt.refine) {
     rep.refine = opt.refine;

@@ -61,7 +61,7 @@ struct CaptureEvalOptions {
 struct CaptureReport {
   std::string model;            // kind / description of what was evaluated
   std::string decoding;         // the encoder's code decoding (argmax | expected | sample); empty for the baseline
-  double code_temperature = 0;  // what the encoder's logits were divided by (CaptureModel); 0 for the baseline
+  double code_temperature = 0;  // what the encoder's logits were divided by; 0 for argmax and the baseline
   bool noisy = false;
   double fps = 0;
   int64_t windows = 0;  // per setup

@@ -299,7 +299,7 @@ void run_loop(const CaptureTrainSettings& tc, TrainHooks& hooks, const std::vect
       if (hooks.kind == "encoder") {
         log.info(
             "val{} step {} epoch {:.1f}: ce {:.4f} acc {:.2f}% feature mse {:.4f} mpjpe {:.2f} mm argmax, "
-            "{:.2f} mm expected ({} windows, {:.1f} s)",
+            "{:.2f} mm expected at T 1 ({} windows, {:.1f} s)",
             label, step, static_cast<double>(step) / epoch_steps, v.ce, 100.0 * v.code_accuracy, v.feature_mse,
             v.mpjpe_mm, v.mpjpe_expected_mm, v.windows, dt);
       } else {
@@ -476,6 +476,7 @@ json provenance(const dataset::Dataset& data, const CaptureTrainOptions& opt, co
 json architecture_of(json cfg) {
   cfg.erase("train");
   cfg.erase("name");
+  cfg.erase("code_temperature");  // inference only: a resumed run may be calibrated differently
   return cfg;
 }
 
@@ -619,7 +620,9 @@ CaptureTrainResult train_encoder(const EncoderConfig& cfg, const model::LoadedVq
       const auto e = model::mpjpe_per_frame_m(joints, va.joints.narrow(0, s, b));
       mpjpe += e.sum().item<double>();
       frames += e.numel();
-      const auto soft = vqvae.decode_latents(latents_from_logits(vqvae, logits, CodeDecoding::kExpected));
+      // At the raw logits (T 1), whatever the config's code_temperature: the temperature is calibrated after
+      // training, and the log stays comparable across runs and with the runs before the key existed.
+      const auto soft = vqvae.decode_latents(latents_from_logits(vqvae, logits, CodeDecoding::kExpected, 1.0));
       const auto soft_joints = model::recover_from_ric(model::denormalise_features(soft, mean, stdv));
       mpjpe_expected += model::mpjpe_per_frame_m(soft_joints, va.joints.narrow(0, s, b)).sum().item<double>();
     }

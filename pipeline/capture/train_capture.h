@@ -41,11 +41,13 @@ struct CaptureTrainOptions {
 // Validation on the val split, each window under one setup of a fixed schedule (window w gets setup
 // w mod n of the training setups), clean or noisy inputs as in training.
 struct CaptureValMetrics {
-  double ce = 0;                 // encoder: cross-entropy of the logits vs the GT codes
-  double code_accuracy = 0;      // encoder: argmax == GT code, over parts x steps
-  double feature_mse = 0;        // normalised features of the prediction (argmax-decoded) vs GT
-  double mpjpe_mm = 0;           // root-relative, 22 joints, recover_from_ric(prediction) vs the dataset's GT joints
-  double mpjpe_expected_mm = 0;  // encoder: the same with the softmax-weighted codebook mean (the daemon's decoding)
+  double ce = 0;             // encoder: cross-entropy of the logits vs the GT codes
+  double code_accuracy = 0;  // encoder: argmax == GT code, over parts x steps
+  double feature_mse = 0;    // normalised features of the prediction (argmax-decoded) vs GT
+  double mpjpe_mm = 0;       // root-relative, 22 joints, recover_from_ric(prediction) vs the dataset's GT joints
+  // encoder: the same with the softmax-weighted codebook mean at temperature 1 (the daemon's decoding at the
+  // model's code_temperature, 1.25 for the cpu preset, is scored by `eval capture`)
+  double mpjpe_expected_mm = 0;
   int64_t windows = 0;
 };
 

@@ -1,6 +1,6 @@
 // The models' per-frame IMU input (conventions.md "Tokens" and "IMUs"): one definition for the offline model
 // inputs (capture), the live tokenizer (stream), the daemon's estimator and the refinement, which must agree
-// value for value.
+// (to float rounding: the tokenizer multiplies by 1/30 in double, the model inputs divide floats by 30).
 #pragma once
 
 namespace ego4o::core {
