@@ -164,6 +164,13 @@ TEST_CASE("a stopped and resumed encoder run ends with the uninterrupted run's w
   CHECK_THROWS_WITH(train_encoder(slower, vq, ds, opt), Catch::Contains("another recipe (recipe.lr: "));
   opt.resume = false;
   CHECK_THROWS_WITH(train_encoder(tiny_config(), vq, ds, opt), Catch::Contains("holds an unfinished run (step 2)"));
+  // The code temperature is inference only: the run resumes under another one, and the model carries it.
+  auto hotter = tiny_config();
+  hotter.code_temperature = 1.25;
+  opt.resume = true;
+  const auto resumed = train_encoder(hotter, vq, ds, opt);
+  REQUIRE(resumed.finished);
+  CHECK(resumed.model->code_temperature == 1.25);
 }
 
 TEST_CASE("a weight-averaged run resumes exactly and ships the average", "[train]") {
