@@ -118,23 +118,18 @@ void add_eval_command(CLI::App& app, int& rc) {
   auto* refine = cap->add_flag("--refine", args->refine,
                                "Refine the encoder's latents against the active IMUs with L-BFGS before decoding "
                                "(seed 6.2.3; docs/RESULTS.md)");
-  cap->add_option("--refine-iters", args->refine_cfg.max_iters,
-                  "L-BFGS iterations at most per batch of windows (the paper's offline bound is 1000)")
-      ->check(CLI::PositiveNumber)
-      ->needs(refine)
-      ->capture_default_str();
-  cap->add_option("--refine-acc-weight", args->refine_cfg.lambda_acc, "Weight of the acceleration term (lambda_a)")
-      ->check(CLI::NonNegativeNumber)
-      ->needs(refine)
-      ->capture_default_str();
-  cap->add_option("--refine-ori-weight", args->refine_cfg.lambda_ori, "Weight of the orientation term (lambda_r)")
-      ->check(CLI::NonNegativeNumber)
-      ->needs(refine)
-      ->capture_default_str();
-  cap->add_option("--refine-history", args->refine_cfg.history, "L-BFGS history size")
-      ->check(CLI::PositiveNumber)
-      ->needs(refine)
-      ->capture_default_str();
+  // Every refinement setting needs --refine: without it, it would silently do nothing.
+  auto refine_option = [&](const char* name, auto& value, const char* help, const CLI::Validator& check) {
+    cap->add_option(name, value, help)->check(check)->needs(refine)->capture_default_str();
+  };
+  refine_option("--refine-iters", args->refine_cfg.max_iters,
+                "L-BFGS iterations at most per batch of windows (the paper's offline bound is 1000)",
+                CLI::PositiveNumber);
+  refine_option("--refine-acc-weight", args->refine_cfg.lambda_acc, "Weight of the acceleration term (lambda_a)",
+                CLI::NonNegativeNumber);
+  refine_option("--refine-ori-weight", args->refine_cfg.lambda_ori, "Weight of the orientation term (lambda_r)",
+                CLI::NonNegativeNumber);
+  refine_option("--refine-history", args->refine_cfg.history, "L-BFGS history size", CLI::PositiveNumber);
   cap->add_option("--code-temperature", args->code_temperature,
                   "Divide the encoder's logits by this before expected or sample decoding (default: the model's "
                   "own, its encoder config's code_temperature)")
