@@ -133,7 +133,8 @@ void add_eval_command(CLI::App& app, int& rc) {
   cap->add_option("--code-temperature", args->code_temperature,
                   "Divide the encoder's logits by this before expected or sample decoding (default: the model's "
                   "own, its encoder config's code_temperature)")
-      ->check(CLI::Range(capture::kMinCodeTemperature, capture::kMaxCodeTemperature));
+      ->check(CLI::Range(capture::kMinCodeTemperature, capture::kMaxCodeTemperature))
+      ->default_str("the model's");  // not the 0 that stands for "not given"
   cap->add_option("--batch", args->batch, "Windows per forward pass (and per L-BFGS run with --refine)")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
