@@ -132,6 +132,29 @@ TEST_CASE("refine energy: zero for the ground-truth motion with clean synthetic 
   const auto t = refine::energy_terms(joints, imu, all, kFps);
   CHECK(t.acc.item<double>() < 1e-20);
   CHECK(t.ori.item<double>() < 1e-20);
+  // The thighs swing about the hip line and the head nods about the shoulder line, but SMPL's rest lines are
+  // not exactly level or lateral, so a swing turns their horizontal projection by a fraction of a degree.
+  CHECK(t.facing.item<double>() < 1e-4);
+
+  // The decoded body turned about the vertical through its root, the sensors not: the head and pocket sensors
+  // see the wrong facing (yaw 0.3 rad: 2 - 2 cos 0.3 per frame for a level line), the wrists have no facing term.
+  auto turned = joints.clone();
+  {
+    const auto R = torch::tensor({std::cos(0.3), 0.0, std::sin(0.3), 0.0, 1.0, 0.0, -std::sin(0.3), 0.0, std::cos(0.3)},
+                                 torch::kDouble)
+                       .reshape({3, 3});
+    const auto root = joints.select(2, 0).unsqueeze(2);
+    turned = torch::matmul(joints - root, R.t()) + root;
+  }
+  const double level = 2.0 - 2.0 * std::cos(0.3);
+  CHECK(refine::energy_terms(turned, imu, mask_of({3}), kFps).facing.item<double>() == Approx(level).epsilon(0.02));
+  CHECK(refine::energy_terms(turned, imu, mask_of({3, 4}), kFps).facing.item<double>() ==
+        Approx(2 * level).epsilon(0.02));
+  CHECK(refine::energy_terms(turned, imu, mask_of({0}), kFps).facing.item<double>() > 0.5 * level);
+  CHECK(refine::energy_terms(turned, imu, mask_of({1, 2}), kFps).facing.item<double>() == 0.0);
+  // With a thigh sensor present the head's line does not count.
+  CHECK(refine::energy_terms(turned, imu, mask_of({0, 3}), kFps).facing.item<double>() ==
+        Approx(refine::energy_terms(turned, imu, mask_of({3}), kFps).facing.item<double>()));
 
   // The left forearm bent away from what its sensor measured: only the sensors on it see it.
   auto bent = joints.clone();
@@ -178,6 +201,11 @@ TEST_CASE("refine energy: zero for the ground-truth motion with clean synthetic 
   const double e = refine::energy(bent, imu, all, kFps, cfg).item<double>();
   const auto terms = refine::energy_terms(bent, imu, all, kFps);
   CHECK(e == Approx(cfg.lambda_acc * terms.acc.item<double>() + cfg.lambda_ori * terms.ori.item<double>()));
+  cfg.lambda_facing = 0.5;
+  const auto turned_terms = refine::energy_terms(turned, imu, all, kFps);
+  CHECK(refine::energy(turned, imu, all, kFps, cfg).item<double>() ==
+        Approx(cfg.lambda_acc * turned_terms.acc.item<double>() + cfg.lambda_ori * turned_terms.ori.item<double>() +
+               0.5 * turned_terms.facing.item<double>()));
   CHECK_THROWS_WITH(refine::energy_terms(joints, imu.narrow(1, 0, 10), all, kFps), Catch::Contains("imu must be"));
   CHECK_THROWS_WITH(refine::energy_terms(joints, imu, torch::ones({1, 4}), kFps), Catch::Contains("active must be"));
 }
@@ -193,7 +221,8 @@ TEST_CASE("refine energy: its gradient through a tiny decoder matches finite dif
   const auto imu = imu_tensor(imu::synthesize(motion));
   const auto active = mask_of({0, 1, 2, 3, 4});
   refine::RefineConfig cfg;
-  cfg.lambda_acc = 0.5;  // both terms of a similar size, so both are checked
+  cfg.lambda_acc = 0.5;  // the terms of a similar size, so each is checked
+  cfg.lambda_facing = 0.5;
   torch::manual_seed(3);
   const auto z = torch::randn({1, vq.model->num_parts() * vq.model->code_dim(), 4}, torch::kDouble);
   auto zg = z.clone().set_requires_grad(true);
@@ -255,7 +284,68 @@ TEST_CASE("refine_latents: L-BFGS brings a perturbed latent back to the energy o
   CHECK_THROWS_WITH(cfg.validate(), Catch::Contains("refine.max_iters"));
   cfg = {};
   cfg.lambda_acc = cfg.lambda_ori = 0;
-  CHECK_THROWS_WITH(cfg.validate(), Catch::Contains("both 0"));
+  CHECK_THROWS_WITH(cfg.validate(), Catch::Contains("all 0"));
+  cfg.lambda_facing = 1;  // the facing term alone is something to fit
+  CHECK_NOTHROW(cfg.validate());
+  cfg.lambda_facing = -1;
+  CHECK_THROWS_WITH(cfg.validate(), Catch::Contains("refine.lambda_facing"));
+}
+
+TEST_CASE("refine smoothness: a change linear in time is free, a wobble is not, and the weight holds it back",
+          "[refine]") {
+  const auto joints = joints_tensor(swinging_motion(40));
+  CHECK(refine::smoothness(joints, joints, kFps).item<double>() == 0.0);
+  // The whole body moved by a constant offset plus a drift linear in time: no roughness at all.
+  auto drift = joints.clone();
+  for (int64_t f = 0; f < joints.size(1); ++f)
+    drift.select(1, f).add_(torch::tensor({0.1 + 0.01 * f, 0.0, -0.003 * f}, torch::kDouble));
+  CHECK(refine::smoothness(drift, joints, kFps).item<double>() < 1e-20);
+  // The left wrist wobbling by +-1 cm from frame to frame: a second difference of 4 cm per frame^2, so
+  // (0.04 x 900 / 30)^2 = 1.44 on one joint of 22, at every inner frame.
+  auto wobble = joints.clone();
+  for (int64_t f = 0; f < joints.size(1); ++f) wobble[0][f][20][1] += (f % 2 == 0 ? 0.01 : -0.01);
+  CHECK(refine::smoothness(wobble, joints, kFps).item<double>() == Approx(1.44 / 22.0));
+  CHECK_THROWS_WITH(refine::smoothness(joints, joints.narrow(1, 0, 10), kFps), Catch::Contains("same shape"));
+
+  // Through the tiny decoder: from the same start, a heavy smoothness weight ends with a smoother change than
+  // the seed's energy alone, and the start costs the same (no change yet, no roughness).
+  const auto ds = test::synthetic_dataset(4, 0, 16);
+  auto vq = test::tiny_vqvae(test::features_of(ds.train));
+  refine::FrozenParameters frozen(*vq.model);
+  refine::JointDecoder decode = [&](const at::Tensor& z) {
+    return model::recover_from_ric(vq.model->decode_latents(z));
+  };
+  torch::manual_seed(11);
+  const auto z_true =
+      vq.model->dequantize(torch::randint(0, vq.model->codebook_size(), {2, vq.model->num_parts(), 4}, torch::kLong));
+  at::Tensor imu, start;
+  const auto z0 = z_true + 0.5 * torch::randn(z_true.sizes());
+  {
+    torch::NoGradGuard ng;
+    imu = imu_from_joints(decode(z_true)).to(torch::kFloat);
+    start = decode(z0);
+  }
+  const auto active = torch::ones({2, 5});
+  refine::RefineConfig cfg;
+  cfg.max_iters = 30;
+  cfg.history = 20;
+  refine::RefineStats plain_st, smooth_st;
+  const auto z_plain = refine::refine_latents(decode, z0, imu, active, kFps, cfg, &plain_st);
+  cfg.lambda_smooth = 100.0;
+  const auto z_smooth = refine::refine_latents(decode, z0, imu, active, kFps, cfg, &smooth_st);
+  CHECK(smooth_st.energy_before == Approx(plain_st.energy_before));
+  torch::NoGradGuard ng;
+  const double rough_plain = refine::smoothness(decode(z_plain), start, kFps).sum().item<double>();
+  const double rough_smooth = refine::smoothness(decode(z_smooth), start, kFps).sum().item<double>();
+  INFO("roughness of the change: " << rough_plain << " without the term, " << rough_smooth << " with it");
+  CHECK(rough_plain > 0);
+  CHECK(rough_smooth < 0.5 * rough_plain);
+  CHECK(smooth_st.energy_after < smooth_st.energy_before);
+
+  cfg.lambda_smooth = -1;
+  CHECK_THROWS_WITH(cfg.validate(), Catch::Contains("refine.lambda_smooth"));
+  cfg.lambda_smooth = std::nan("");
+  CHECK_THROWS_WITH(cfg.validate(), Catch::Contains("refine.lambda_smooth"));
 }
 
 TEST_CASE("FrozenParameters turns gradients off for its lifetime and restores each flag", "[refine]") {
@@ -292,6 +382,15 @@ TEST_CASE("a refined capture evaluation: lower energy, the cost reported, encode
   CHECK(j["refine"]["cost"]["ms_per_window"].get<double>() > 0);
   CHECK(refined.to_markdown().find("refinement: energy") != std::string::npos);
   CHECK(plain.to_json().count("refine") == 0);
+  auto extra = opt;
+  extra.refine->lambda_facing = 0.5;
+  extra.refine->lambda_smooth = 0.03;
+  extra.setups = capture::parse_setups("LP");
+  const auto with_terms = capture::evaluate_capture(m, ds.val, kFps, extra);
+  CHECK(with_terms.model.find("refined (10 L-BFGS iterations at most, facing 0.5, smoothness 0.03)") !=
+        std::string::npos);
+  CHECK(with_terms.to_json()["refine"]["config"]["lambda_facing"] == 0.5);
+  CHECK(with_terms.to_json()["refine"]["config"]["lambda_smooth"] == 0.03);
   CHECK(m.encoder->is_training());
   CHECK(m.vqvae->is_training());
   for (const auto& p : m.vqvae->parameters()) CHECK(p.requires_grad());

@@ -255,7 +255,13 @@ CaptureReport evaluate_capture(CaptureModel& model, const dataset::Split& split,
     name += " (" + to_string(opt.decoding) + " codes" +
             (tempered ? fmt::format(", temperature {:g}", model.code_temperature) : std::string()) + ")";
   }
-  if (opt.refine) name += fmt::format(", refined ({} L-BFGS iterations at most)", opt.refine->max_iters);
+  if (opt.refine) {
+    // The terms beyond the seed's Eq. 2 change the result as much as the iterations do: name them when on.
+    const auto& r = *opt.refine;
+    name += fmt::format(", refined ({} L-BFGS iterations at most{}{})", r.max_iters,
+                        r.lambda_facing > 0 ? fmt::format(", facing {:g}", r.lambda_facing) : std::string(),
+                        r.lambda_smooth > 0 ? fmt::format(", smoothness {:g}", r.lambda_smooth) : std::string());
+  }
   auto rep = evaluate_capture(f, model.mean, model.std, model.frames_multiple(), split, fps, opt, name);
   if (model.kind == CaptureKind::kEncoder) {
     rep.decoding = to_string(opt.decoding);

@@ -5,6 +5,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
 
@@ -25,6 +26,33 @@ at::Tensor vec3(const core::Vec3& v, const at::TensorOptions& o) {
 
 // The SMPL rest direction of the bone a limb sensor reads (parent-relative offset of its child joint).
 core::Vec3 rest_direction(int child_joint) { return core::kSmplRestOffsets.at(child_joint).normalized(); }
+
+// The body line a sensor's facing is compared with (refine.h, EnergyTerms::facing): from joint `from` to joint
+// `to`, and that line in the rest pose, where every bone frame is the world's.
+struct FacingLine {
+  int from = 0, to = 0;
+  core::Vec3 rest = core::Vec3::Zero();
+};
+
+std::optional<FacingLine> facing_line(core::ImuLocation loc) {
+  static const auto rest = core::smpl_forward_kinematics(
+      std::vector<core::Mat3>(core::kSmplJoints, core::Mat3::Identity()), core::Vec3::Zero());
+  auto line = [](int from, int to) {
+    return FacingLine{from, to, (rest.p_world_m[to] - rest.p_world_m[from]).normalized()};
+  };
+  switch (loc) {
+    case core::ImuLocation::H:
+      return line(17, 16);  // right to left shoulder
+    case core::ImuLocation::LP:
+    case core::ImuLocation::RP:
+      return line(2, 1);  // right to left hip
+    default:
+      return std::nullopt;  // a wrist turns too freely against the body to tell its facing
+  }
+}
+
+// The horizontal (x, z) part of [..., 3] (Y up).
+at::Tensor horizontal(const at::Tensor& v) { return torch::stack({v.select(-1, 0), v.select(-1, 2)}, -1); }
 
 void check_inputs(const at::Tensor& joints, const at::Tensor& imu, const at::Tensor& active) {
   std::ostringstream m;
@@ -49,7 +77,11 @@ void RefineConfig::validate() const {
   };
   if (!(lambda_acc >= 0) || !std::isfinite(lambda_acc)) bad("lambda_acc", "must be a finite number >= 0");
   if (!(lambda_ori >= 0) || !std::isfinite(lambda_ori)) bad("lambda_ori", "must be a finite number >= 0");
-  if (lambda_acc == 0 && lambda_ori == 0) bad("lambda_acc", "lambda_acc and lambda_ori are both 0 (nothing to fit)");
+  if (!(lambda_facing >= 0) || !std::isfinite(lambda_facing)) bad("lambda_facing", "must be a finite number >= 0");
+  if (!(lambda_smooth >= 0) || !std::isfinite(lambda_smooth)) bad("lambda_smooth", "must be a finite number >= 0");
+  if (lambda_acc == 0 && lambda_ori == 0 && lambda_facing == 0) {
+    bad("lambda_acc", "lambda_acc, lambda_ori and lambda_facing are all 0 (nothing to fit)");
+  }
   if (max_iters < 1) bad("max_iters", "must be >= 1");
   if (!(lr > 0) || !std::isfinite(lr)) bad("lr", "must be > 0");
   if (!(tolerance_change >= 0)) bad("tolerance_change", "must be >= 0");
@@ -59,6 +91,8 @@ void RefineConfig::validate() const {
 nlohmann::json RefineConfig::to_json() const {
   return {{"lambda_acc", lambda_acc},
           {"lambda_ori", lambda_ori},
+          {"lambda_facing", lambda_facing},
+          {"lambda_smooth", lambda_smooth},
           {"max_iters", max_iters},
           {"lr", lr},
           {"tolerance_change", tolerance_change},
@@ -83,7 +117,7 @@ EnergyTerms energy_terms(const at::Tensor& joints, const at::Tensor& imu, const 
   w = w * valid;
   const auto& sites = imu::sensor_sites();
 
-  EnergyTerms out{torch::zeros({B}, o), torch::zeros({B}, o)};
+  EnergyTerms out{torch::zeros({B}, o), torch::zeros({B}, o), torch::zeros({B}, o)};
   for (int l = 0; l < core::kNumImuLocations; ++l) {
     const auto& site = sites[static_cast<size_t>(l)];
     if (site.child_joint < 0) continue;  // the head: a leaf, no bone to compare (see refine.h)
@@ -91,6 +125,23 @@ EnergyTerms energy_terms(const at::Tensor& joints, const at::Tensor& imu, const 
     const auto bone = joints.select(2, site.child_joint) - joints.select(2, site.bone_joint);
     const auto d_dec = bone / bone.norm(2, -1, true).clamp_min(1e-6);
     out.ori = out.ori + ((d_dec - d_meas).pow(2).sum(-1) * w.select(2, l)).mean(1);
+  }
+
+  // The head's line only where no thigh sensor measures the pelvis (refine.h).
+  const auto no_pocket =
+      (w.select(2, static_cast<int>(core::ImuLocation::LP)) + w.select(2, static_cast<int>(core::ImuLocation::RP)) == 0)
+          .to(o);
+  for (int l = 0; l < core::kNumImuLocations; ++l) {
+    const auto loc = static_cast<core::ImuLocation>(l);
+    const auto line = facing_line(loc);
+    if (!line) continue;
+    const auto wl = loc == core::ImuLocation::H ? w.select(2, l) * no_pocket : w.select(2, l);
+    const auto m = horizontal(torch::matmul(R_meas.select(2, l), vec3(line->rest, o)));  // [B, T, 2]
+    const auto m_len = m.norm(2, -1);
+    const auto dec = horizontal(joints.select(2, line->to) - joints.select(2, line->from));
+    const auto d_unit = dec / dec.norm(2, -1, true).clamp_min(1e-6);
+    const auto m_unit = m / m_len.unsqueeze(-1).clamp_min(1e-6);
+    out.facing = out.facing + ((d_unit - m_unit).pow(2).sum(-1) * m_len * wl).mean(1);
   }
 
   const int64_t n = imu::stencil_frames(fps);
@@ -115,7 +166,24 @@ EnergyTerms energy_terms(const at::Tensor& joints, const at::Tensor& imu, const 
 at::Tensor energy(const at::Tensor& joints, const at::Tensor& imu, const at::Tensor& active, double fps,
                   const RefineConfig& cfg) {
   const auto t = energy_terms(joints, imu, active, fps);
-  return cfg.lambda_acc * t.acc + cfg.lambda_ori * t.ori;
+  return cfg.lambda_acc * t.acc + cfg.lambda_ori * t.ori + cfg.lambda_facing * t.facing;
+}
+
+at::Tensor smoothness(const at::Tensor& joints, const at::Tensor& start, double fps) {
+  if (joints.dim() != 4 || joints.size(2) < core::kBodyJoints || joints.size(3) != 3 ||
+      start.sizes() != joints.sizes()) {
+    std::ostringstream m;
+    m << "refine: smoothness needs joints and start of the same shape [B, T, 22, 3], got " << joints.sizes() << " and "
+      << start.sizes();
+    throw std::invalid_argument(m.str());
+  }
+  if (!(fps > 0)) throw std::invalid_argument("refine: fps must be > 0");
+  const int64_t T = joints.size(1);
+  if (T < 3) return torch::zeros({joints.size(0)}, joints.options());
+  const auto d = (joints - start.to(joints.options())).narrow(2, 0, core::kBodyJoints);
+  const auto a =
+      (d.narrow(1, 0, T - 2) - 2 * d.narrow(1, 1, T - 2) + d.narrow(1, 2, T - 2)) * (fps * fps / core::kModelAccScale);
+  return a.pow(2).sum(-1).mean({1, 2});
 }
 
 void RefineStats::add(const RefineStats& o) {
@@ -148,11 +216,22 @@ at::Tensor refine_latents(const JointDecoder& decode, const at::Tensor& latents0
                   .history_size(cfg.history);
   if (cfg.strong_wolfe) opts.line_search_fn("strong_wolfe");
   torch::optim::LBFGS opt({z}, opts);
+  at::Tensor start;  // the decoding the smoothness term measures changes from
+  if (cfg.lambda_smooth > 0) {
+    torch::NoGradGuard ng;
+    start = decode(latents0.detach());
+  }
+  auto total = [&](const at::Tensor& latents) {
+    const auto joints = decode(latents);
+    auto e = energy(joints, imu, active, fps, cfg);
+    if (start.defined()) e = e + cfg.lambda_smooth * smoothness(joints, start, fps);
+    return e.sum();
+  };
   int64_t evaluations = 0;
   double before = 0;
   auto closure = [&]() -> at::Tensor {
     opt.zero_grad();
-    auto e = energy(decode(z), imu, active, fps, cfg).sum();
+    auto e = total(z);
     e.backward();
     if (evaluations++ == 0) before = e.item<double>();
     return e;
@@ -164,7 +243,7 @@ at::Tensor refine_latents(const JointDecoder& decode, const at::Tensor& latents0
     stats->windows = latents0.size(0);
     stats->evaluations = evaluations;
     stats->energy_before = before;
-    stats->energy_after = energy(decode(out), imu, active, fps, cfg).sum().item<double>();
+    stats->energy_after = total(out).item<double>();
     stats->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }
   return out;
