@@ -130,12 +130,13 @@ void add_eval_command(CLI::App& app, int& rc) {
   refine_option("--refine-ori-weight", args->refine_cfg.lambda_ori, "Weight of the orientation term (lambda_r)",
                 CLI::NonNegativeNumber);
   refine_option("--refine-facing-weight", args->refine_cfg.lambda_facing,
-                "Weight of the facing term: the hip and shoulder lines against the pocket and head sensors, in the "
-                "horizontal plane (not in the seed's Eq. 2; 0 is its energy; refine.h)",
+                "Weight of the facing term: the hip line against the pocket sensors and, where no pocket sensor is "
+                "worn, the shoulder line against the head sensor, in the horizontal plane (not in the seed's Eq. 2; "
+                "0 is its energy; refine.h)",
                 CLI::NonNegativeNumber);
   refine_option("--refine-smooth-weight", args->refine_cfg.lambda_smooth,
-                "Weight of the smoothness of the change the refinement makes (not in the seed's Eq. 2; 0 is its "
-                "energy; refine.h)",
+                "Weight of the penalty on the frame-to-frame roughness of the change the refinement makes (not in "
+                "the seed's Eq. 2; 0 is its energy; refine.h)",
                 CLI::NonNegativeNumber);
   refine_option("--refine-history", args->refine_cfg.history, "L-BFGS history size", CLI::PositiveNumber);
   cap->add_option("--code-temperature", args->code_temperature,

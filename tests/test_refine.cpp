@@ -5,6 +5,7 @@
 #include <catch2/catch.hpp>
 
 #include <cmath>
+#include <limits>
 #include <vector>
 
 #include "pipeline/capture/capture_eval.h"
@@ -152,9 +153,23 @@ TEST_CASE("refine energy: zero for the ground-truth motion with clean synthetic 
         Approx(2 * level).epsilon(0.02));
   CHECK(refine::energy_terms(turned, imu, mask_of({0}), kFps).facing.item<double>() > 0.5 * level);
   CHECK(refine::energy_terms(turned, imu, mask_of({1, 2}), kFps).facing.item<double>() == 0.0);
-  // With a thigh sensor present the head's line does not count.
+  // With a thigh sensor worn the head's line does not count, even where the thigh's sample dropped out; per-frame
+  // masks: where the thigh is worn for half the frames, the head counts in the other half.
   CHECK(refine::energy_terms(turned, imu, mask_of({0, 3}), kFps).facing.item<double>() ==
         Approx(refine::energy_terms(turned, imu, mask_of({3}), kFps).facing.item<double>()));
+  {
+    auto lp_dropped = imu.clone();
+    lp_dropped.narrow(1, 10, 5).select(2, 3).zero_();
+    const double head_lp = refine::energy_terms(turned, lp_dropped, mask_of({0, 3}), kFps).facing.item<double>();
+    const double lp_only = refine::energy_terms(turned, lp_dropped, mask_of({3}), kFps).facing.item<double>();
+    CHECK(head_lp == Approx(lp_only));
+    auto half_lp = mask_of({0, 3}).unsqueeze(1).expand({1, joints.size(1), 5}).clone();
+    half_lp.narrow(1, 0, joints.size(1) / 2).select(2, 3).fill_(0.0);
+    const auto head_t = refine::energy_terms(turned, imu, mask_of({0}), kFps).facing.item<double>();
+    const auto lp_t = refine::energy_terms(turned, imu, mask_of({3}), kFps).facing.item<double>();
+    CHECK(refine::energy_terms(turned, imu, half_lp, kFps).facing.item<double>() ==
+          Approx(0.5 * head_t + 0.5 * lp_t).epsilon(0.05));
+  }
 
   // The left forearm bent away from what its sensor measured: only the sensors on it see it.
   auto bent = joints.clone();
@@ -289,6 +304,8 @@ TEST_CASE("refine_latents: L-BFGS brings a perturbed latent back to the energy o
   CHECK_NOTHROW(cfg.validate());
   cfg.lambda_facing = -1;
   CHECK_THROWS_WITH(cfg.validate(), Catch::Contains("refine.lambda_facing"));
+  cfg.lambda_facing = std::numeric_limits<double>::infinity();
+  CHECK_THROWS_WITH(cfg.validate(), Catch::Contains("refine.lambda_facing"));
 }
 
 TEST_CASE("refine smoothness: a change linear in time is free, a wobble is not, and the weight holds it back",
@@ -306,6 +323,25 @@ TEST_CASE("refine smoothness: a change linear in time is free, a wobble is not, 
   for (int64_t f = 0; f < joints.size(1); ++f) wobble[0][f][20][1] += (f % 2 == 0 ? 0.01 : -0.01);
   CHECK(refine::smoothness(wobble, joints, kFps).item<double>() == Approx(1.44 / 22.0));
   CHECK_THROWS_WITH(refine::smoothness(joints, joints.narrow(1, 0, 10), kFps), Catch::Contains("same shape"));
+  {  // its gradient in the joints against finite differences
+    torch::manual_seed(5);
+    const auto x = joints.narrow(1, 0, 8).contiguous() + 0.01 * torch::randn({1, 8, 22, 3}, torch::kDouble);
+    const auto x0 = joints.narrow(1, 0, 8).contiguous();
+    auto xg = x.clone().set_requires_grad(true);
+    refine::smoothness(xg, x0, kFps).sum().backward();
+    torch::NoGradGuard ng;
+    const double eps = 1e-6;
+    for (int64_t k = 0; k < x.numel(); k += 13) {
+      auto xp = x.clone(), xm = x.clone();
+      xp.view(-1)[k] += eps;
+      xm.view(-1)[k] -= eps;
+      const double fd =
+          (refine::smoothness(xp, x0, kFps).item<double>() - refine::smoothness(xm, x0, kFps).item<double>()) /
+          (2 * eps);
+      INFO("joint value " << k);
+      CHECK(xg.grad().view(-1)[k].item<double>() == Approx(fd).epsilon(1e-5).margin(1e-9));
+    }
+  }
 
   // Through the tiny decoder: from the same start, a heavy smoothness weight ends with a smoother change than
   // the seed's energy alone, and the start costs the same (no change yet, no roughness).

@@ -114,6 +114,7 @@ EnergyTerms energy_terms(const at::Tensor& joints, const at::Tensor& imu, const 
   // "Missing sensors"): it measured nothing, so it pulls on nothing. Its all-zero rotation would also misplace
   // the site's offset, so no acceleration whose stencil reaches it counts either.
   const auto valid = (R_meas.abs().sum({-2, -1}) > 0).to(o);
+  const auto worn = w;  // [B, T, 5], before the dropped samples are taken out
   w = w * valid;
   const auto& sites = imu::sensor_sites();
 
@@ -127,10 +128,12 @@ EnergyTerms energy_terms(const at::Tensor& joints, const at::Tensor& imu, const 
     out.ori = out.ori + ((d_dec - d_meas).pow(2).sum(-1) * w.select(2, l)).mean(1);
   }
 
-  // The head's line only where no thigh sensor measures the pelvis (refine.h).
-  const auto no_pocket =
-      (w.select(2, static_cast<int>(core::ImuLocation::LP)) + w.select(2, static_cast<int>(core::ImuLocation::RP)) == 0)
-          .to(o);
+  // The head's line only where no thigh sensor is worn (refine.h). Worn, not valid: a pocket sample that dropped
+  // out would otherwise hand the facing to the head for a few frames, a pull towards another yaw.
+  const auto no_pocket = (worn.select(2, static_cast<int>(core::ImuLocation::LP)) +
+                              worn.select(2, static_cast<int>(core::ImuLocation::RP)) ==
+                          0)
+                             .to(o);
   for (int l = 0; l < core::kNumImuLocations; ++l) {
     const auto loc = static_cast<core::ImuLocation>(l);
     const auto line = facing_line(loc);

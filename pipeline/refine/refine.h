@@ -69,12 +69,12 @@ struct RefineConfig {
 // of the sensor's frame: LP and RP, the line from the right to the left hip joint (2 -> 1) against R times that
 // line in the rest pose (the femur swings about it, so it follows the pelvis); H, the line between the
 // shoulders (17 -> 16) against R times the rest shoulder line, but only in frames where neither thigh sensor is
-// present: the head turns against the body twice as far as a thigh does (below), and fitting both lines at once
-// distorted the decoded pose (PA-MPJPE 12 mm worse with LP+H; docs/RESULTS.md, "Facing and smoothness terms"). Each
-// frame costs the squared distance of the two horizontal unit vectors (2 - 2 cos of the yaw between them), weighted by
-// the measured line's horizontal length, so a sensor whose line stands near vertical (lying on one side) counts little.
-// On the evaluation split's ground truth the lines agree to 9 degrees (thighs; a hip rotates in and out) and 17 (the
-// head turns against the shoulders) on average (numpy, session 15).
+// worn (active, whether or not its sample dropped out): the head turns against the body twice as far as a thigh does
+// (below), and fitting both lines at once distorted the decoded pose (PA-MPJPE 12 mm worse with LP+H; docs/RESULTS.md,
+// "Facing and smoothness terms"). Each frame costs the squared distance of the two horizontal unit vectors (2 - 2 cos
+// of the yaw between them), weighted by the measured line's horizontal length, so a sensor whose line stands near
+// vertical (lying on one side) counts little. On the evaluation split's ground truth the lines agree to 9 degrees
+// (thighs; a hip rotates in and out) and 17 (the head turns against the shoulders) on average (numpy, session 15).
 struct EnergyTerms {
   at::Tensor acc;     // L_a [B]
   at::Tensor ori;     // L_r [B]
