@@ -5,6 +5,7 @@
 #include <catch2/catch.hpp>
 
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <vector>
 
@@ -123,6 +124,35 @@ at::Tensor imu_from_joints(const at::Tensor& joints) {
   return out;
 }
 
+// Latents -> decoded joints through the VQ-VAE's decoder, the path refine_latents optimises through.
+refine::JointDecoder joint_decoder(const model::LoadedVqvae& vq) {
+  return [m = vq.model](const at::Tensor& z) { return model::recover_from_ric(m->decode_latents(z)); };
+}
+
+// Latents of random code sequences [2 windows, 4 steps]: a motion the decoder reaches exactly.
+at::Tensor random_code_latents(const model::LoadedVqvae& vq) {
+  return vq.model->dequantize(
+      torch::randint(0, vq.model->codebook_size(), {2, vq.model->num_parts(), 4}, torch::kLong));
+}
+
+// Autograd's gradient of the scalar f at x against central finite differences, at every stride-th element.
+void check_gradient(const std::function<at::Tensor(const at::Tensor&)>& f, const at::Tensor& x, int64_t stride) {
+  auto xg = x.clone().set_requires_grad(true);
+  f(xg).backward();
+  const auto grad = xg.grad();
+  torch::NoGradGuard ng;
+  const double eps = 1e-6;
+  for (int64_t k = 0; k < x.numel(); k += stride) {
+    auto xp = x.clone(), xm = x.clone();
+    xp.view(-1)[k] += eps;
+    xm.view(-1)[k] -= eps;
+    const double fd = (f(xp).item<double>() - f(xm).item<double>()) / (2 * eps);
+    const double an = grad.view(-1)[k].item<double>();
+    INFO("element " << k << ": autograd " << an << ", finite differences " << fd);
+    CHECK(an == Approx(fd).epsilon(1e-5).margin(1e-9));
+  }
+}
+
 }  // namespace
 
 TEST_CASE("refine energy: zero for the ground-truth motion with clean synthetic IMUs", "[refine]") {
@@ -229,9 +259,7 @@ TEST_CASE("refine energy: its gradient through a tiny decoder matches finite dif
   const auto ds = test::synthetic_dataset(4, 0, 16);
   auto vq = test::tiny_vqvae(test::features_of(ds.train));
   vq.model->to(torch::kDouble);
-  refine::JointDecoder decode = [&](const at::Tensor& z) {
-    return model::recover_from_ric(vq.model->decode_latents(z));
-  };
+  const auto decode = joint_decoder(vq);
   const auto motion = swinging_motion(16);
   const auto imu = imu_tensor(imu::synthesize(motion));
   const auto active = mask_of({0, 1, 2, 3, 4});
@@ -240,33 +268,16 @@ TEST_CASE("refine energy: its gradient through a tiny decoder matches finite dif
   cfg.lambda_facing = 0.5;
   torch::manual_seed(3);
   const auto z = torch::randn({1, vq.model->num_parts() * vq.model->code_dim(), 4}, torch::kDouble);
-  auto zg = z.clone().set_requires_grad(true);
-  refine::energy(decode(zg), imu, active, kFps, cfg).sum().backward();
-  const auto grad = zg.grad();
-  torch::NoGradGuard ng;
-  auto f = [&](const at::Tensor& x) { return refine::energy(decode(x), imu, active, kFps, cfg).sum().item<double>(); };
-  const double eps = 1e-6;
-  for (int64_t k = 0; k < z.numel(); k += 7) {
-    auto zp = z.clone(), zm = z.clone();
-    zp.view(-1)[k] += eps;
-    zm.view(-1)[k] -= eps;
-    const double fd = (f(zp) - f(zm)) / (2 * eps);
-    const double an = grad.view(-1)[k].item<double>();
-    INFO("latent " << k << ": autograd " << an << ", finite differences " << fd);
-    CHECK(an == Approx(fd).epsilon(1e-5).margin(1e-9));
-  }
+  check_gradient([&](const at::Tensor& x) { return refine::energy(decode(x), imu, active, kFps, cfg).sum(); }, z, 7);
 }
 
 TEST_CASE("refine_latents: L-BFGS brings a perturbed latent back to the energy of the motion", "[refine]") {
   const auto ds = test::synthetic_dataset(4, 0, 16);
   auto vq = test::tiny_vqvae(test::features_of(ds.train));
   refine::FrozenParameters frozen(*vq.model);
-  refine::JointDecoder decode = [&](const at::Tensor& z) {
-    return model::recover_from_ric(vq.model->decode_latents(z));
-  };
+  const auto decode = joint_decoder(vq);
   torch::manual_seed(7);
-  const auto z_true =
-      vq.model->dequantize(torch::randint(0, vq.model->codebook_size(), {2, vq.model->num_parts(), 4}, torch::kLong));
+  const auto z_true = random_code_latents(vq);
   at::Tensor imu;
   {
     torch::NoGradGuard ng;
@@ -325,22 +336,9 @@ TEST_CASE("refine smoothness: a change linear in time is free, a wobble is not, 
   CHECK_THROWS_WITH(refine::smoothness(joints, joints.narrow(1, 0, 10), kFps), Catch::Contains("same shape"));
   {  // its gradient in the joints against finite differences
     torch::manual_seed(5);
-    const auto x = joints.narrow(1, 0, 8).contiguous() + 0.01 * torch::randn({1, 8, 22, 3}, torch::kDouble);
     const auto x0 = joints.narrow(1, 0, 8).contiguous();
-    auto xg = x.clone().set_requires_grad(true);
-    refine::smoothness(xg, x0, kFps).sum().backward();
-    torch::NoGradGuard ng;
-    const double eps = 1e-6;
-    for (int64_t k = 0; k < x.numel(); k += 13) {
-      auto xp = x.clone(), xm = x.clone();
-      xp.view(-1)[k] += eps;
-      xm.view(-1)[k] -= eps;
-      const double fd =
-          (refine::smoothness(xp, x0, kFps).item<double>() - refine::smoothness(xm, x0, kFps).item<double>()) /
-          (2 * eps);
-      INFO("joint value " << k);
-      CHECK(xg.grad().view(-1)[k].item<double>() == Approx(fd).epsilon(1e-5).margin(1e-9));
-    }
+    const auto x = x0 + 0.01 * torch::randn({1, 8, 22, 3}, torch::kDouble);
+    check_gradient([&](const at::Tensor& y) { return refine::smoothness(y, x0, kFps).sum(); }, x, 13);
   }
 
   // Through the tiny decoder: from the same start, a heavy smoothness weight ends with a smoother change than
@@ -348,12 +346,9 @@ TEST_CASE("refine smoothness: a change linear in time is free, a wobble is not, 
   const auto ds = test::synthetic_dataset(4, 0, 16);
   auto vq = test::tiny_vqvae(test::features_of(ds.train));
   refine::FrozenParameters frozen(*vq.model);
-  refine::JointDecoder decode = [&](const at::Tensor& z) {
-    return model::recover_from_ric(vq.model->decode_latents(z));
-  };
+  const auto decode = joint_decoder(vq);
   torch::manual_seed(11);
-  const auto z_true =
-      vq.model->dequantize(torch::randint(0, vq.model->codebook_size(), {2, vq.model->num_parts(), 4}, torch::kLong));
+  const auto z_true = random_code_latents(vq);
   at::Tensor imu, start;
   const auto z0 = z_true + 0.5 * torch::randn(z_true.sizes());
   {

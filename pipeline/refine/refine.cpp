@@ -100,7 +100,12 @@ nlohmann::json RefineConfig::to_json() const {
           {"line_search", strong_wolfe ? "strong_wolfe" : "none"}};
 }
 
-EnergyTerms energy_terms(const at::Tensor& joints, const at::Tensor& imu, const at::Tensor& active, double fps) {
+namespace {
+
+// energy_terms(), leaving `facing` at zero unless asked: plain Eq. 2 (lambda_facing 0) need not pay for it on
+// every one of the optimiser's evaluations.
+EnergyTerms compute_terms(const at::Tensor& joints, const at::Tensor& imu, const at::Tensor& active, double fps,
+                          bool with_facing) {
   check_inputs(joints, imu, active);
   if (!(fps > 0)) throw std::invalid_argument("refine: fps must be > 0");
   const int64_t B = joints.size(0), T = joints.size(1);
@@ -128,23 +133,25 @@ EnergyTerms energy_terms(const at::Tensor& joints, const at::Tensor& imu, const 
     out.ori = out.ori + ((d_dec - d_meas).pow(2).sum(-1) * w.select(2, l)).mean(1);
   }
 
-  // The head's line only where no thigh sensor is worn (refine.h). Worn, not valid: a pocket sample that dropped
-  // out would otherwise hand the facing to the head for a few frames, a pull towards another yaw.
-  const auto no_pocket = (worn.select(2, static_cast<int>(core::ImuLocation::LP)) +
-                              worn.select(2, static_cast<int>(core::ImuLocation::RP)) ==
-                          0)
-                             .to(o);
-  for (int l = 0; l < core::kNumImuLocations; ++l) {
-    const auto loc = static_cast<core::ImuLocation>(l);
-    const auto line = facing_line(loc);
-    if (!line) continue;
-    const auto wl = loc == core::ImuLocation::H ? w.select(2, l) * no_pocket : w.select(2, l);
-    const auto m = horizontal(torch::matmul(R_meas.select(2, l), vec3(line->rest, o)));  // [B, T, 2]
-    const auto m_len = m.norm(2, -1);
-    const auto dec = horizontal(joints.select(2, line->to) - joints.select(2, line->from));
-    const auto d_unit = dec / dec.norm(2, -1, true).clamp_min(1e-6);
-    const auto m_unit = m / m_len.unsqueeze(-1).clamp_min(1e-6);
-    out.facing = out.facing + ((d_unit - m_unit).pow(2).sum(-1) * m_len * wl).mean(1);
+  if (with_facing) {
+    // The head's line only where no thigh sensor is worn (refine.h). Worn, not valid: a pocket sample that dropped
+    // out would otherwise hand the facing to the head for a few frames, a pull towards another yaw.
+    const auto no_pocket = (worn.select(2, static_cast<int>(core::ImuLocation::LP)) +
+                                worn.select(2, static_cast<int>(core::ImuLocation::RP)) ==
+                            0)
+                               .to(o);
+    for (int l = 0; l < core::kNumImuLocations; ++l) {
+      const auto loc = static_cast<core::ImuLocation>(l);
+      const auto line = facing_line(loc);
+      if (!line) continue;
+      const auto wl = loc == core::ImuLocation::H ? w.select(2, l) * no_pocket : w.select(2, l);
+      const auto m = horizontal(torch::matmul(R_meas.select(2, l), vec3(line->rest, o)));  // [B, T, 2]
+      const auto m_len = m.norm(2, -1);
+      const auto dec = horizontal(joints.select(2, line->to) - joints.select(2, line->from));
+      const auto d_unit = dec / dec.norm(2, -1, true).clamp_min(1e-6);
+      const auto m_unit = m / m_len.unsqueeze(-1).clamp_min(1e-6);
+      out.facing = out.facing + ((d_unit - m_unit).pow(2).sum(-1) * m_len * wl).mean(1);
+    }
   }
 
   const int64_t n = imu::stencil_frames(fps);
@@ -166,9 +173,15 @@ EnergyTerms energy_terms(const at::Tensor& joints, const at::Tensor& imu, const 
   return out;
 }
 
+}  // namespace
+
+EnergyTerms energy_terms(const at::Tensor& joints, const at::Tensor& imu, const at::Tensor& active, double fps) {
+  return compute_terms(joints, imu, active, fps, true);
+}
+
 at::Tensor energy(const at::Tensor& joints, const at::Tensor& imu, const at::Tensor& active, double fps,
                   const RefineConfig& cfg) {
-  const auto t = energy_terms(joints, imu, active, fps);
+  const auto t = compute_terms(joints, imu, active, fps, cfg.lambda_facing > 0);
   return cfg.lambda_acc * t.acc + cfg.lambda_ori * t.ori + cfg.lambda_facing * t.facing;
 }
 
