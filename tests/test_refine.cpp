@@ -201,6 +201,20 @@ TEST_CASE("refine energy: zero for the ground-truth motion with clean synthetic 
           Approx(0.5 * head_t + 0.5 * lp_t).epsilon(0.05));
   }
 
+  // A decoded hip line that stands almost vertical (the body on its side) while the pocket sensor says upright: the
+  // facing cost fades with the decoded line's horizontal length, and its gradient stays bounded (the unit vector's
+  // would be about 2 / |horizontal line| per frame: 2e5 here).
+  {
+    auto on_side = joints.clone();
+    on_side.select(2, 1).copy_(on_side.select(2, 2) + torch::tensor({1e-5, 0.12, 0.0}, torch::kDouble));
+    auto x = on_side.clone().set_requires_grad(true);
+    const auto f = refine::energy_terms(x, imu, mask_of({3}), kFps).facing.sum();
+    f.backward();
+    CHECK(f.item<double>() < 1e-3);
+    CHECK(torch::isfinite(x.grad()).all().item<bool>());
+    CHECK(x.grad().abs().max().item<double>() < 1.0);
+  }
+
   // The left forearm bent away from what its sensor measured: only the sensors on it see it.
   auto bent = joints.clone();
   bent.select(2, 20).add_(torch::tensor({0.0, 0.05, 0.0}, torch::kDouble));
@@ -414,12 +428,13 @@ TEST_CASE("a refined capture evaluation: lower energy, the cost reported, encode
   CHECK(refined.to_markdown().find("refinement: energy") != std::string::npos);
   CHECK(plain.to_json().count("refine") == 0);
   auto extra = opt;
+  extra.refine->lambda_acc = 0.1;
   extra.refine->lambda_facing = 0.5;
   extra.refine->lambda_smooth = 0.03;
   extra.setups = capture::parse_setups("LP");
   const auto with_terms = capture::evaluate_capture(m, ds.val, kFps, extra);
-  CHECK(with_terms.model.find("refined (10 L-BFGS iterations at most, facing 0.5, smoothness 0.03)") !=
-        std::string::npos);
+  CHECK(with_terms.model.find("refined (10 L-BFGS iterations at most, acceleration 0.1, facing 0.5, smoothness "
+                              "0.03)") != std::string::npos);
   CHECK(with_terms.to_json()["refine"]["config"]["lambda_facing"] == 0.5);
   CHECK(with_terms.to_json()["refine"]["config"]["lambda_smooth"] == 0.03);
   CHECK(m.encoder->is_training());

@@ -256,11 +256,15 @@ CaptureReport evaluate_capture(CaptureModel& model, const dataset::Split& split,
             (tempered ? fmt::format(", temperature {:g}", model.code_temperature) : std::string()) + ")";
   }
   if (opt.refine) {
-    // The terms beyond the seed's Eq. 2 change the result as much as the iterations do: name them when on.
+    // The weights change the result as much as the iterations do: name each one that is not the default.
     const auto& r = *opt.refine;
-    name += fmt::format(", refined ({} L-BFGS iterations at most{}{})", r.max_iters,
-                        r.lambda_facing > 0 ? fmt::format(", facing {:g}", r.lambda_facing) : std::string(),
-                        r.lambda_smooth > 0 ? fmt::format(", smoothness {:g}", r.lambda_smooth) : std::string());
+    const refine::RefineConfig defaults;
+    std::string weights;
+    if (r.lambda_acc != defaults.lambda_acc) weights += fmt::format(", acceleration {:g}", r.lambda_acc);
+    if (r.lambda_ori != defaults.lambda_ori) weights += fmt::format(", orientation {:g}", r.lambda_ori);
+    if (r.lambda_facing > 0) weights += fmt::format(", facing {:g}", r.lambda_facing);
+    if (r.lambda_smooth > 0) weights += fmt::format(", smoothness {:g}", r.lambda_smooth);
+    name += fmt::format(", refined ({} L-BFGS iterations at most{})", r.max_iters, weights);
   }
   auto rep = evaluate_capture(f, model.mean, model.std, model.frames_multiple(), split, fps, opt, name);
   if (model.kind == CaptureKind::kEncoder) {

@@ -147,10 +147,15 @@ EnergyTerms compute_terms(const at::Tensor& joints, const at::Tensor& imu, const
       const auto wl = loc == core::ImuLocation::H ? w.select(2, l) * no_pocket : w.select(2, l);
       const auto m = horizontal(torch::matmul(R_meas.select(2, l), vec3(line->rest, o)));  // [B, T, 2]
       const auto m_len = m.norm(2, -1);
-      const auto dec = horizontal(joints.select(2, line->to) - joints.select(2, line->from));
-      const auto d_unit = dec / dec.norm(2, -1, true).clamp_min(1e-6);
+      const auto dec3 = joints.select(2, line->to) - joints.select(2, line->from);
+      const auto dec = horizontal(dec3);
       const auto m_unit = m / m_len.unsqueeze(-1).clamp_min(1e-6);
-      out.facing = out.facing + ((d_unit - m_unit).pow(2).sum(-1) * m_len * wl).mean(1);
+      // |u_dec - u_meas|^2 times |dec| / |dec3| (refine.h), written without the unit vector u_dec = dec / |dec|,
+      // whose gradient grows like 1 / |dec| as the decoded line stands up; this one stays of the order of
+      // 1 / |dec3|. The epsilon keeps the square root differentiable at dec = 0.
+      const auto dec_len = (dec.pow(2).sum(-1) + 1e-12).sqrt();
+      const auto yaw_cost = 2.0 * (dec_len - (dec * m_unit).sum(-1)) / dec3.norm(2, -1).clamp_min(1e-6);
+      out.facing = out.facing + (yaw_cost * m_len * wl).mean(1);
     }
   }
 
