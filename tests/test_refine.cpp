@@ -202,17 +202,22 @@ TEST_CASE("refine energy: zero for the ground-truth motion with clean synthetic 
   }
 
   // A decoded hip line that stands almost vertical (the body on its side) while the pocket sensor says upright: the
-  // facing cost fades with the decoded line's horizontal length, and its gradient stays bounded (the unit vector's
-  // would be about 2 / |horizontal line| per frame: 2e5 here).
+  // gradient stays bounded (the unit vector's would be about 2 / |horizontal line| per frame: 2e5 here), and tilting
+  // the line does not lower the cost below what its yaw costs.
   {
     auto on_side = joints.clone();
     on_side.select(2, 1).copy_(on_side.select(2, 2) + torch::tensor({1e-5, 0.12, 0.0}, torch::kDouble));
     auto x = on_side.clone().set_requires_grad(true);
     const auto f = refine::energy_terms(x, imu, mask_of({3}), kFps).facing.sum();
     f.backward();
-    CHECK(f.item<double>() < 1e-3);
+    CHECK(std::isfinite(f.item<double>()));
     CHECK(torch::isfinite(x.grad()).all().item<bool>());
-    CHECK(x.grad().abs().max().item<double>() < 1.0);
+    CHECK(x.grad().abs().max().item<double>() < 20.0);
+    auto tilted = turned.clone();  // the turned body's hip line raised by 30 degrees at its left end
+    const auto hip = turned.select(2, 1) - turned.select(2, 2);
+    tilted.select(2, 1).add_(torch::tensor({0.0, std::tan(M_PI / 6), 0.0}, torch::kDouble) * hip.norm(2, -1, true));
+    CHECK(refine::energy_terms(tilted, imu, mask_of({3}), kFps).facing.item<double>() ==
+          Approx(refine::energy_terms(turned, imu, mask_of({3}), kFps).facing.item<double>()));
   }
 
   // The left forearm bent away from what its sensor measured: only the sensors on it see it.

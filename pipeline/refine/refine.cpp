@@ -150,12 +150,13 @@ EnergyTerms compute_terms(const at::Tensor& joints, const at::Tensor& imu, const
       const auto dec3 = joints.select(2, line->to) - joints.select(2, line->from);
       const auto dec = horizontal(dec3);
       const auto m_unit = m / m_len.unsqueeze(-1).clamp_min(1e-6);
-      // |u_dec - u_meas|^2 times |dec| / |dec3| (refine.h), written without the unit vector u_dec = dec / |dec|,
-      // whose gradient grows like 1 / |dec| as the decoded line stands up; this one stays of the order of
-      // 1 / |dec3|. The epsilon keeps the square root differentiable at dec = 0.
-      const auto dec_len = (dec.pow(2).sum(-1) + 1e-12).sqrt();
-      const auto yaw_cost = 2.0 * (dec_len - (dec * m_unit).sum(-1)) / dec3.norm(2, -1).clamp_min(1e-6);
-      out.facing = out.facing + (yaw_cost * m_len * wl).mean(1);
+      // The decoded unit vector's gradient grows like 1 / |dec| as the decoded line stands up (the body on its
+      // side): its length is floored at a tenth of the 3-D line's, which bounds the pull and leaves the cost as
+      // it was wherever the line is more than 6 degrees off vertical. A weight on |dec| instead would bound it
+      // too, but the optimiser could then lower the cost by tilting the line rather than turning it.
+      const auto d_len = torch::maximum(dec.norm(2, -1), 0.1 * dec3.norm(2, -1)).clamp_min(1e-6);
+      const auto d_unit = dec / d_len.unsqueeze(-1);
+      out.facing = out.facing + ((d_unit - m_unit).pow(2).sum(-1) * m_len * wl).mean(1);
     }
   }
 
