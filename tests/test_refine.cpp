@@ -201,18 +201,23 @@ TEST_CASE("refine energy: zero for the ground-truth motion with clean synthetic 
           Approx(0.5 * head_t + 0.5 * lp_t).epsilon(0.05));
   }
 
-  // A decoded hip line that stands almost vertical (the body on its side) while the pocket sensor says upright: the
-  // gradient stays bounded (the unit vector's would be about 2 / |horizontal line| per frame: 2e5 here), and tilting
-  // the line does not lower the cost below what its yaw costs.
+  // A decoded hip line that stands almost vertical (the body on its side) while the pocket sensor says upright, its
+  // small horizontal part across the measured one: the gradient stays bounded (the unit vector's would be about
+  // 2 / |horizontal part| per frame, over the 40 frames' mean: 5e3 here) and is the energy's own, and tilting the
+  // line does not lower the cost below what its yaw costs.
   {
     auto on_side = joints.clone();
-    on_side.select(2, 1).copy_(on_side.select(2, 2) + torch::tensor({1e-5, 0.12, 0.0}, torch::kDouble));
+    on_side.select(2, 1).copy_(on_side.select(2, 2) + torch::tensor({0.0, 0.12, 1e-5}, torch::kDouble));
+    const auto facing = [&](const at::Tensor& x) {
+      return refine::energy_terms(x, imu, mask_of({3}), kFps).facing.sum();
+    };
     auto x = on_side.clone().set_requires_grad(true);
-    const auto f = refine::energy_terms(x, imu, mask_of({3}), kFps).facing.sum();
+    const auto f = facing(x);
     f.backward();
     CHECK(std::isfinite(f.item<double>()));
     CHECK(torch::isfinite(x.grad()).all().item<bool>());
     CHECK(x.grad().abs().max().item<double>() < 20.0);
+    check_gradient(facing, on_side, 5);
     auto tilted = turned.clone();  // the turned body's hip line raised by 30 degrees at its left end
     const auto hip = turned.select(2, 1) - turned.select(2, 2);
     tilted.select(2, 1).add_(torch::tensor({0.0, std::tan(M_PI / 6), 0.0}, torch::kDouble) * hip.norm(2, -1, true));
@@ -434,12 +439,13 @@ TEST_CASE("a refined capture evaluation: lower energy, the cost reported, encode
   CHECK(plain.to_json().count("refine") == 0);
   auto extra = opt;
   extra.refine->lambda_acc = 0.1;
+  extra.refine->lambda_ori = 0.5;
   extra.refine->lambda_facing = 0.5;
   extra.refine->lambda_smooth = 0.03;
   extra.setups = capture::parse_setups("LP");
   const auto with_terms = capture::evaluate_capture(m, ds.val, kFps, extra);
-  CHECK(with_terms.model.find("refined (10 L-BFGS iterations at most, acceleration 0.1, facing 0.5, smoothness "
-                              "0.03)") != std::string::npos);
+  CHECK(with_terms.model.find("refined (10 L-BFGS iterations at most, acceleration 0.1, orientation 0.5, facing 0.5, "
+                              "smoothness 0.03)") != std::string::npos);
   CHECK(with_terms.to_json()["refine"]["config"]["lambda_facing"] == 0.5);
   CHECK(with_terms.to_json()["refine"]["config"]["lambda_smooth"] == 0.03);
   CHECK(m.encoder->is_training());

@@ -152,8 +152,10 @@ EnergyTerms compute_terms(const at::Tensor& joints, const at::Tensor& imu, const
       const auto m_unit = m / m_len.unsqueeze(-1).clamp_min(1e-6);
       // The decoded unit vector's gradient grows like 1 / |dec| as the decoded line stands up (the body on its
       // side): its length is floored at a tenth of the 3-D line's, which bounds the pull and leaves the cost as
-      // it was wherever the line is more than 6 degrees off vertical. A weight on |dec| instead would bound it
-      // too, but the optimiser could then lower the cost by tilting the line rather than turning it.
+      // it was, a function of the yaw alone, wherever the line is more than asin 0.1 = 5.7 degrees off vertical.
+      // Inside that cone, shrinking the horizontal part can still lower the cost. A weight on |dec| instead would
+      // bound the pull too, but the optimiser could then lower the cost at any tilt by tilting the line rather
+      // than turning it.
       const auto d_len = torch::maximum(dec.norm(2, -1), 0.1 * dec3.norm(2, -1)).clamp_min(1e-6);
       const auto d_unit = dec / d_len.unsqueeze(-1);
       out.facing = out.facing + ((d_unit - m_unit).pow(2).sum(-1) * m_len * wl).mean(1);

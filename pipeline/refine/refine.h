@@ -73,7 +73,7 @@ struct RefineConfig {
 // (below), and fitting both lines at once distorted the decoded pose (PA-MPJPE 12 mm worse with LP+H; docs/RESULTS.md,
 // "Facing and smoothness terms"). Each frame costs the squared distance of the two horizontal unit vectors (2 - 2 cos
 // of the yaw between them), weighted by the measured line's horizontal length, so a sensor whose line stands near
-// vertical (lying on one side) counts little. Where the decoded line stands within 6 degrees of vertical, its
+// vertical (lying on one side) counts little. Where the decoded line stands within 5.7 degrees of vertical, its
 // horizontal part is divided by a tenth of its 3-D length instead of its own length, so the pull stays bounded where
 // the decoded body lies on its side (its yaw is ill-defined there, and the limb term must stand it up first). On the
 // evaluation split's ground truth the lines agree to 9 degrees (thighs; a hip rotates in and out) and 17 (the head
