@@ -135,6 +135,24 @@ at::Tensor random_code_latents(const model::LoadedVqvae& vq) {
       torch::randint(0, vq.model->codebook_size(), {2, vq.model->num_parts(), 4}, torch::kLong));
 }
 
+// A tiny VQ-VAE decoder, frozen as refine_latents needs it, a motion it reaches exactly (random codes drawn after
+// `seed`) and that motion's IMUs as a sensor would read them.
+struct DecodedMotion {
+  model::LoadedVqvae vq;
+  refine::FrozenParameters frozen;
+  refine::JointDecoder decode;
+  at::Tensor z_true, imu;
+  explicit DecodedMotion(uint64_t seed)
+      : vq(test::tiny_vqvae(test::features_of(test::synthetic_dataset(4, 0, 16).train))),
+        frozen(*vq.model),
+        decode(joint_decoder(vq)) {
+    torch::manual_seed(seed);
+    z_true = random_code_latents(vq);
+    torch::NoGradGuard ng;
+    imu = imu_from_joints(decode(z_true)).to(torch::kFloat);
+  }
+};
+
 // Autograd's gradient of the scalar f at x against central finite differences, at every stride-th element.
 void check_gradient(const std::function<at::Tensor(const at::Tensor&)>& f, const at::Tensor& x, int64_t stride) {
   auto xg = x.clone().set_requires_grad(true);
@@ -296,17 +314,10 @@ TEST_CASE("refine energy: its gradient through a tiny decoder matches finite dif
 }
 
 TEST_CASE("refine_latents: L-BFGS brings a perturbed latent back to the energy of the motion", "[refine]") {
-  const auto ds = test::synthetic_dataset(4, 0, 16);
-  auto vq = test::tiny_vqvae(test::features_of(ds.train));
-  refine::FrozenParameters frozen(*vq.model);
-  const auto decode = joint_decoder(vq);
-  torch::manual_seed(7);
-  const auto z_true = random_code_latents(vq);
-  at::Tensor imu;
-  {
-    torch::NoGradGuard ng;
-    imu = imu_from_joints(decode(z_true)).to(torch::kFloat);
-  }
+  const DecodedMotion m(7);
+  const auto& decode = m.decode;
+  const auto& z_true = m.z_true;
+  const auto& imu = m.imu;
   const auto active = torch::ones({2, 5});
   refine::RefineConfig cfg;
   cfg.max_iters = 60;
@@ -325,7 +336,7 @@ TEST_CASE("refine_latents: L-BFGS brings a perturbed latent back to the energy o
   INFO("energy " << st.energy_before << " -> " << st.energy_after);
   CHECK(st.energy_after < 0.05 * st.energy_before);
   CHECK(st.seconds > 0);
-  for (const auto& p : vq.model->parameters()) CHECK_FALSE(p.grad().defined());  // the decoder stayed frozen
+  for (const auto& p : m.vq.model->parameters()) CHECK_FALSE(p.grad().defined());  // the decoder stayed frozen
 
   cfg.lambda_acc = -1;
   CHECK_THROWS_WITH(refine::refine_latents(decode, z0, imu, active, kFps, cfg), Catch::Contains("refine.lambda_acc"));
@@ -367,17 +378,14 @@ TEST_CASE("refine smoothness: a change linear in time is free, a wobble is not, 
 
   // Through the tiny decoder: from the same start, a heavy smoothness weight ends with a smoother change than
   // the seed's energy alone, and the start costs the same (no change yet, no roughness).
-  const auto ds = test::synthetic_dataset(4, 0, 16);
-  auto vq = test::tiny_vqvae(test::features_of(ds.train));
-  refine::FrozenParameters frozen(*vq.model);
-  const auto decode = joint_decoder(vq);
-  torch::manual_seed(11);
-  const auto z_true = random_code_latents(vq);
-  at::Tensor imu, start;
+  const DecodedMotion m(11);
+  const auto& decode = m.decode;
+  const auto& z_true = m.z_true;
+  const auto& imu = m.imu;
   const auto z0 = z_true + 0.5 * torch::randn(z_true.sizes());
+  at::Tensor start;
   {
     torch::NoGradGuard ng;
-    imu = imu_from_joints(decode(z_true)).to(torch::kFloat);
     start = decode(z0);
   }
   const auto active = torch::ones({2, 5});
