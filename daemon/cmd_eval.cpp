@@ -25,6 +25,7 @@ struct EvalArgs {
   int threads = 1;              // measured fastest on the shared 2-core machine (docs/PERFORMANCE.md)
   bool continuous = false;      // recon: bypass the quantiser
   bool refine = false;          // capture: refine the encoder's latents against the IMUs (refine.h)
+  bool mirror = false;          // capture: average with the mirrored window's prediction
   double code_temperature = 0;  // capture: 0 = not given (the model's own); else replaces it
   refine::RefineConfig refine_cfg;
 };
@@ -79,6 +80,7 @@ int run_capture(const EvalArgs& a) {
   opt.batch = a.batch;
   opt.decoding = capture::parse_code_decoding(a.decoding);
   if (a.refine) opt.refine = a.refine_cfg;
+  opt.mirror = a.mirror;
   const auto rep = capture::evaluate_capture(*m, pick_split(d, a.split), d.fps, opt);
   std::cout << rep.to_markdown();
   write_json(a.json, rep.to_json());
@@ -144,6 +146,9 @@ void add_eval_command(CLI::App& app, int& rc) {
                   "own, its encoder config's code_temperature)")
       ->check(CLI::Range(capture::kMinCodeTemperature, capture::kMaxCodeTemperature))
       ->default_str("the model's");  // not the 0 that stands for "not given"
+  cap->add_flag("--mirror", args->mirror,
+                "Also predict each window's left/right mirror and average its joints, mirrored back, with the direct "
+                "prediction (test-time mirror averaging, either model kind; twice the compute; docs/RESULTS.md)");
   cap->add_option("--batch", args->batch, "Windows per forward pass (and per L-BFGS run with --refine)")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();

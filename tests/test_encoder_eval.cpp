@@ -12,6 +12,7 @@
 
 #include "pipeline/capture/capture_eval.h"
 #include "pipeline/capture/capture_model.h"
+#include "pipeline/capture/inputs.h"
 #include "test_encoder_support.h"
 #include "test_support.h"
 
@@ -131,6 +132,37 @@ TEST_CASE("joint dumps hold GT and prediction per window, little-endian float32"
   const auto diff = d.data.select(1, 1) - d.data.select(1, 0);  // the 10 cm lift in y only
   CHECK(diff.select(-1, 1).sub(0.1f).abs().max().item<float>() < 1e-5f);
   CHECK(diff.select(-1, 0).abs().max().item<float>() < 1e-5f);
+}
+
+TEST_CASE("mirror averaging asks about each window's mirror and averages its joints, mirrored back", "[eval]") {
+  const auto ds = test::synthetic_dataset(2, 3, 16);
+  const auto mean = torch::zeros({263}), stdv = torch::ones({263});
+  const auto dir = test::temp_dir("encoder_mirror");
+  std::vector<at::Tensor> imus, actives;
+  const auto truth = oracle(ds.val);
+  // The ground truth whatever it is asked, so the average is that of the truth and its mirror image.
+  FeaturePredictor recording = [&](const at::Tensor& imu, const at::Tensor& active, const std::vector<int64_t>& ids) {
+    imus.push_back(imu.clone());
+    actives.push_back(active.clone());
+    return truth(imu, active, ids);
+  };
+  CaptureEvalOptions opt;
+  opt.setups = parse_setups("LW+LP+H");
+  opt.dump_dir = dir.string();
+  opt.mirror = true;
+  const auto rep = evaluate_capture(recording, mean, stdv, 4, ds.val, 30.0, opt, "truth");
+  REQUIRE(imus.size() == 2);  // one batch: the window, then its mirror
+  CHECK(torch::equal(imus[1], mirror_imu(imus[0])));
+  CHECK(torch::equal(actives[1], mask_tensor(std::vector<core::ImuMask>(3, parse_setups("RW+RP+H")[0].mask))));
+  CHECK(rep.mirror);
+  CHECK(rep.model == "truth, mirror-averaged");
+  CHECK(rep.to_json()["mirror"] == true);
+  CHECK(rep.setups[0].feature_mse < 1e-12);  // the direct prediction's
+
+  const auto d = read_joint_dump((dir / "LW+LP+H.json").string());
+  const auto gt = d.data.select(1, 0);
+  CHECK(torch::allclose(d.data.select(1, 1), 0.5 * (gt + mirror_joint_positions(gt)), 1e-5, 1e-6));
+  CHECK(rep.setups[0].mpjpe_mm > 1.0);  // the synthetic bodies are not symmetric
 }
 
 TEST_CASE("the example scorer (numpy) reproduces the C++ metrics from a joint dump", "[eval]") {

@@ -6,6 +6,10 @@
 #include <limits>
 
 #include "pipeline/capture/inputs.h"
+#include "pipeline/core/skeleton.h"
+#include "pipeline/dataset/builder.h"
+#include "pipeline/features/mirror.h"
+#include "pipeline/imu/synthesize.h"
 
 using namespace ego4o;
 using namespace ego4o::capture;
@@ -13,6 +17,46 @@ using namespace ego4o::capture;
 namespace {
 constexpr core::ImuMask H = 1u << 0, LW = 1u << 1, RW = 1u << 2, LP = 1u << 3, RP = 1u << 4;
 constexpr int kLW = 1;  // location index of LW (dataset order H, LW, RW, LP, RP)
+
+// An asymmetric motion by forward kinematics (left arm raised and swinging, right knee bent, turning and
+// travelling), so that a wrong partner, sign or site shows in its IMUs.
+core::SmplMotion lopsided_motion(int frames, double fps) {
+  core::SmplMotion m;
+  m.fps = fps;
+  m.joints = core::JointSeq(frames, core::kBodyJoints);
+  m.R_world_bone.resize(static_cast<size_t>(frames) * core::kBodyJoints);
+  for (int t = 0; t < frames; ++t) {
+    const double s = t / fps;
+    std::vector<core::Mat3> local(core::kBodyJoints, core::Mat3::Identity());
+    local[0] = core::rot_y(0.3 + 0.8 * s) * core::rot_x(0.1 * std::sin(5 * s));
+    local[core::kLShoulder] = core::rot_z(-0.4) * core::rot_x(0.9 * std::sin(4 * s));
+    local[core::kLElbow] = core::rot_y(0.9 + 0.3 * std::sin(6 * s));
+    local[core::kRShoulder] = core::rot_z(1.1);
+    local[core::kRHip] = core::rot_x(-0.6 * std::sin(3 * s));
+    local[core::kRKnee] = core::rot_x(0.7);
+    local[core::kNeck] = core::rot_y(0.4 * std::sin(2 * s)) * core::rot_z(0.2);
+    const auto fk = core::smpl_forward_kinematics(local, core::Vec3(0.4 * s, 0.95, 0.9 * s * s));
+    for (int j = 0; j < core::kBodyJoints; ++j) {
+      m.joints.at(t, j) = fk.p_world_m[j];
+      m.rot(t, j) = fk.R_world_bone[j];
+    }
+  }
+  return m;
+}
+
+// ImuTracks -> [1, T, 5, 12] in the dataset's raw layout (acc, then R row-major).
+at::Tensor raw_imu(const imu::ImuTracks& tracks) {
+  auto out = torch::zeros({1, tracks.frames, 5, 12}, torch::kDouble);
+  auto a = out.accessor<double, 4>();
+  for (int l = 0; l < 5; ++l)
+    for (int t = 0; t < tracks.frames; ++t) {
+      const auto& s = tracks.sensor[static_cast<size_t>(l)];
+      for (int c = 0; c < 3; ++c) a[0][t][l][c] = s.acc_world_mps2[static_cast<size_t>(t)][c];
+      for (int r = 0; r < 9; ++r) a[0][t][l][3 + r] = s.R_world_sensor[static_cast<size_t>(t)](r / 3, r % 3);
+    }
+  return out;
+}
+
 }  // namespace
 
 TEST_CASE("a known value lands at the documented token position; the root slot is zero", "[tokens]") {
@@ -103,4 +147,35 @@ TEST_CASE("bad shapes are rejected with a clear message", "[tokens]") {
   CHECK_THROWS_WITH(build_imu_tokens(torch::zeros({1, 8, 6, 12}), mask_tensor({LW})), Catch::Contains("[B, T, 5, 12]"));
   CHECK_THROWS_WITH(build_imu_tokens(torch::zeros({2, 8, 5, 12}), mask_tensor({LW})), Catch::Contains("active"));
   CHECK(mask_tensor({LW | RP}).equal(torch::tensor({{0.f, 1.f, 0.f, 0.f, 1.f}})));
+}
+
+TEST_CASE("the mirror of a window's IMUs is what the mirrored motion's sensors measure", "[tokens][mirror]") {
+  const auto motion = lopsided_motion(40, 60.0);
+  const auto direct = raw_imu(imu::synthesize(motion));
+  const auto mirrored = raw_imu(imu::synthesize(dataset::mirror_motion(motion)));
+  REQUIRE(direct.sub(mirrored).abs().max().item<double>() > 0.1);  // the motion is not its own mirror
+  CHECK(mirror_imu(direct).sub(mirrored).abs().max().item<double>() < 1e-9);
+  CHECK(torch::equal(mirror_imu(mirror_imu(direct)), direct));
+
+  // The joints: mirror_joint_positions is features::mirror_joints on a tensor.
+  auto joints = torch::zeros({40, 22, 3}, torch::kDouble);
+  auto acc = joints.accessor<double, 3>();
+  const auto mj = features::mirror_joints(motion.joints);
+  for (int t = 0; t < 40; ++t)
+    for (int j = 0; j < 22; ++j)
+      for (int c = 0; c < 3; ++c) acc[t][j][c] = motion.joints.at(t, j)[c];
+  const auto mt = mirror_joint_positions(joints);
+  for (int t = 0; t < 40; t += 13)
+    for (int j = 0; j < 22; ++j)
+      for (int c = 0; c < 3; ++c) CHECK(mt[t][j][c].item<double>() == mj.at(t, j)[c]);
+  CHECK(torch::equal(mirror_joint_positions(mt), joints));
+}
+
+TEST_CASE("the mirrored active set swaps each wrist and pocket with its partner; bad shapes are named", "[mirror]") {
+  CHECK(torch::equal(mirror_active(mask_tensor({H | LW | RP, LW | RW})), mask_tensor({H | RW | LP, LW | RW})));
+  const auto per_frame = mask_tensor({LP, RP}).unsqueeze(0);  // [1, T=2, 5]
+  CHECK(torch::equal(mirror_active(per_frame), mask_tensor({RP, LP}).unsqueeze(0)));
+  CHECK_THROWS_WITH(mirror_imu(torch::zeros({1, 4, 5, 9})), Catch::Contains("[.., 5, 12]"));
+  CHECK_THROWS_WITH(mirror_active(torch::zeros({2, 4})), Catch::Contains("[.., 5]"));
+  CHECK_THROWS_WITH(mirror_joint_positions(torch::zeros({4, 24, 3})), Catch::Contains("[.., 22, 3]"));
 }

@@ -132,9 +132,8 @@ PoseSummary mean_of(const std::vector<const PoseSummary*>& items, const std::str
 }  // namespace
 
 json CaptureReport::to_json() const {
-  json j = {
-      {"model", model},     {"noisy", noisy},          {"fps", fps}, {"windows_per_setup", windows}, {"frames", frames},
-      {"seconds", seconds}, {"setups", json::object()}};
+  json j = {{"model", model},   {"noisy", noisy},     {"fps", fps},       {"windows_per_setup", windows},
+            {"frames", frames}, {"seconds", seconds}, {"mirror", mirror}, {"setups", json::object()}};
   // The layout: {"setups": {"H": {...}, ..., "all": {...}}, "mean": {...}} (mean over the 24).
   if (!decoding.empty()) j["decoding"] = decoding;
   if (code_temperature > 0) j["code_temperature"] = code_temperature;
@@ -153,9 +152,9 @@ std::string CaptureReport::to_markdown() const {
   if (refine) {
     const double n = std::max<double>(1.0, static_cast<double>(refine_stats.windows));
     out += fmt::format(
-        "\nrefinement: energy {:.4g} -> {:.4g} per window, {} evaluations, {:.0f} ms per window-setup ({:.1f} s)\n",
+        "\nrefinement: energy {:.4g} -> {:.4g} per window, {} evaluations, {:.0f} ms per window-setup{} ({:.1f} s)\n",
         refine_stats.energy_before / n, refine_stats.energy_after / n, refine_stats.evaluations,
-        1000.0 * refine_stats.seconds / n, refine_stats.seconds);
+        1000.0 * refine_stats.seconds / n, mirror ? " and per mirror" : "", refine_stats.seconds);
   }
   return out;
 }
@@ -174,8 +173,9 @@ CaptureReport evaluate_capture(const FeaturePredictor& predict, const at::Tensor
   const int64_t batch = std::max<int64_t>(1, opt.batch);
 
   CaptureReport rep;
-  rep.model = model_name;
+  rep.model = opt.mirror ? model_name + ", mirror-averaged" : model_name;
   rep.noisy = opt.noisy;
+  rep.mirror = opt.mirror;
   rep.fps = fps;
   rep.windows = static_cast<int64_t>(windows.size());
   rep.frames = v.frames;
@@ -193,15 +193,24 @@ CaptureReport evaluate_capture(const FeaturePredictor& predict, const at::Tensor
       const auto idx = torch::tensor(ids, torch::kLong);
       const auto imu = v.imu.index_select(0, idx);
       const auto active = mask_tensor(std::vector<core::ImuMask>(ids.size(), setup.mask));
-      const auto pred = predict(imu, active, ids).to(torch::kFloat);
       const auto gt_feat = model::normalise_features(v.features.index_select(0, idx), mean, stdv);
-      if (pred.sizes() != gt_feat.sizes()) {
-        std::ostringstream m;
-        m << "evaluate_capture: the prediction is " << pred.sizes() << ", expected " << gt_feat.sizes();
-        throw std::runtime_error(m.str());
-      }
+      auto predict_checked = [&](const at::Tensor& in, const at::Tensor& act) {
+        auto pred = predict(in, act, ids).to(torch::kFloat);
+        if (pred.sizes() != gt_feat.sizes()) {
+          std::ostringstream m;
+          m << "evaluate_capture: the prediction is " << pred.sizes() << ", expected " << gt_feat.sizes();
+          throw std::runtime_error(m.str());
+        }
+        return pred;
+      };
+      const auto pred = predict_checked(imu, active);
       mse_sum += torch::mse_loss(pred, gt_feat).item<double>() * static_cast<double>(ids.size());
-      const auto pj = model::recover_from_ric(model::denormalise_features(pred, mean, stdv));
+      auto pj = model::recover_from_ric(model::denormalise_features(pred, mean, stdv));
+      if (opt.mirror) {
+        const auto pred_m = predict_checked(mirror_imu(imu), mirror_active(active));
+        pj = 0.5 *
+             (pj + mirror_joint_positions(model::recover_from_ric(model::denormalise_features(pred_m, mean, stdv))));
+      }
       const auto gj = v.joints.index_select(0, idx);
       for (size_t i = 0; i < ids.size(); ++i) {
         const auto p = pj[static_cast<int64_t>(i)], g = gj[static_cast<int64_t>(i)];

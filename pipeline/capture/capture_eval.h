@@ -56,6 +56,10 @@ struct CaptureEvalOptions {
   // Set: the encoder's latents are refined against each window's active IMUs before decoding
   // (predict_features_refined; an encoder model only).
   std::optional<refine::RefineConfig> refine;
+  // Test-time mirror averaging: every window is also predicted from its left/right mirror (mirror_imu, the
+  // active set mirrored too, refined against the mirrored IMUs when refining), those joints are mirrored back
+  // and averaged with the direct prediction's. Twice the compute. feature_mse stays the direct prediction's.
+  bool mirror = false;
 };
 
 struct CaptureReport {
@@ -63,6 +67,7 @@ struct CaptureReport {
   std::string decoding;         // the encoder's code decoding (argmax | expected | sample); empty for the baseline
   double code_temperature = 0;  // what the encoder's logits were divided by; 0 for argmax and the baseline
   bool noisy = false;
+  bool mirror = false;  // CaptureEvalOptions::mirror
   double fps = 0;
   int64_t windows = 0;  // per setup
   int frames = 0;       // per window
@@ -71,7 +76,7 @@ struct CaptureReport {
   std::optional<PoseSummary> mean_paper;  // unweighted mean over the evaluated setups of the 24 ("mean-24" when all)
   std::optional<PoseSummary> all_five;    // the "all" setup, when evaluated
   std::optional<refine::RefineConfig> refine;  // when the latents were refined
-  refine::RefineStats refine_stats;            // over every setup and window
+  refine::RefineStats refine_stats;            // over every setup and window (and its mirror)
   nlohmann::json to_json() const;
   std::string to_markdown() const;  // one row per setup, then the mean and all five
 };

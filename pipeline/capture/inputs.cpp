@@ -3,8 +3,11 @@
 
 #include <torch/torch.h>
 
+#include <array>
 #include <sstream>
 #include <stdexcept>
+
+#include "pipeline/core/skeleton.h"
 
 namespace ego4o::capture {
 
@@ -77,6 +80,54 @@ at::Tensor build_baseline_inputs(const at::Tensor& imu, const at::Tensor& active
   const auto acc = (raw.narrow(-1, 0, 3) / kModelAccScale).reshape({b, t, 3 * core::kNumImuLocations});
   const auto rot = raw.narrow(-1, 3, 9).reshape({b, t, 9 * core::kNumImuLocations});
   return torch::cat({acc, rot}, -1).contiguous();
+}
+
+namespace {
+
+// Location order H, LW, RW, LP, RP (imu_location.h): each location's mirror partner.
+constexpr std::array<int64_t, core::kNumImuLocations> kLocationMirror = {0, 2, 1, 4, 3};
+
+at::Tensor index_tensor(const int64_t* begin, size_t n, const at::Tensor& like) {
+  return torch::from_blob(const_cast<int64_t*>(begin), {static_cast<int64_t>(n)}, torch::kLong)
+      .clone()
+      .to(like.device());
+}
+
+}  // namespace
+
+at::Tensor mirror_imu(const at::Tensor& imu) {
+  if (!imu.defined() || imu.dim() < 2 || imu.size(-2) != core::kNumImuLocations || imu.size(-1) != kImuValues) {
+    std::ostringstream s;
+    s << "mirror_imu: imu must be [.., 5, 12], got " << (imu.defined() ? imu.sizes() : at::IntArrayRef{});
+    throw std::invalid_argument(s.str());
+  }
+  // acc_x flips; (M R M)_ij = m_i m_j R_ij with m = (-1, 1, 1), row-major after the acceleration.
+  static const std::array<float, kImuValues> kSign = {-1, 1, 1, 1, -1, -1, -1, 1, 1, -1, 1, 1};
+  const auto sign = torch::from_blob(const_cast<float*>(kSign.data()), {kImuValues}, torch::kFloat).to(imu.options());
+  const auto partners = index_tensor(kLocationMirror.data(), kLocationMirror.size(), imu);
+  return (imu.index_select(-2, partners) * sign).contiguous();
+}
+
+at::Tensor mirror_active(const at::Tensor& active) {
+  if (!active.defined() || active.dim() < 1 || active.size(-1) != core::kNumImuLocations) {
+    std::ostringstream s;
+    s << "mirror_active: active must be [.., 5], got " << (active.defined() ? active.sizes() : at::IntArrayRef{});
+    throw std::invalid_argument(s.str());
+  }
+  return active.index_select(-1, index_tensor(kLocationMirror.data(), kLocationMirror.size(), active)).contiguous();
+}
+
+at::Tensor mirror_joint_positions(const at::Tensor& joints) {
+  if (!joints.defined() || joints.dim() < 2 || joints.size(-2) != core::kBodyJoints || joints.size(-1) != 3) {
+    std::ostringstream s;
+    s << "mirror_joint_positions: joints must be [.., 22, 3], got "
+      << (joints.defined() ? joints.sizes() : at::IntArrayRef{});
+    throw std::invalid_argument(s.str());
+  }
+  std::array<int64_t, core::kBodyJoints> partner{};
+  for (int j = 0; j < core::kBodyJoints; ++j) partner[static_cast<size_t>(j)] = core::kSmplMirror[j];
+  const auto sign = torch::tensor({-1.0f, 1.0f, 1.0f}).to(joints.options());
+  return (joints.index_select(-2, index_tensor(partner.data(), partner.size(), joints)) * sign).contiguous();
 }
 
 }  // namespace ego4o::capture

@@ -1,4 +1,5 @@
-// Model inputs from raw IMU windows: the encoder's 6-slot tokens and the baseline's 60-d frames, absent sensors zeroed.
+// Model inputs from raw IMU windows: the encoder's 6-slot tokens and the baseline's 60-d frames, absent sensors zeroed;
+// the left/right mirror of a window and of predicted joints (test-time mirror averaging).
 #pragma once
 
 #include <ATen/core/Tensor.h>
@@ -41,5 +42,18 @@ at::Tensor build_imu_tokens(const at::Tensor& imu, const std::vector<core::ImuMa
 // major) then their R_world_sensor row-major (45); inactive locations all zero. Same `active` forms as above.
 constexpr int kBaselineInputDim = 60;
 at::Tensor build_baseline_inputs(const at::Tensor& imu, const at::Tensor& active);
+
+// Left/right mirroring, the dataset builder's mirror_motion (conventions.md "Training data and augmentation")
+// carried through to the sensors, so that a model trained on mirrored clips can also be asked about the mirror
+// of what it measures. The world is reflected in its YZ plane, M = diag(-1, 1, 1): Y stays up and a window's
+// first-frame facing stays +Z. Each wrist and pocket sensor takes its partner's place (the head stays), with
+// acc -> M acc and R_world_sensor -> M R M, exactly the IMUs synthesised from the mirrored motion (the sensor
+// sites are mirror images of each other, sites.cpp).
+//   imu [.., 5, 12] (raw dataset layout) -> the same shape.
+at::Tensor mirror_imu(const at::Tensor& imu);
+//   active [.., 5] -> each location's partner's flag.
+at::Tensor mirror_active(const at::Tensor& active);
+//   joints [.., 22, 3] -> x negated, each joint with its partner (core::kSmplMirror): features::mirror_joints.
+at::Tensor mirror_joint_positions(const at::Tensor& joints);
 
 }  // namespace ego4o::capture
