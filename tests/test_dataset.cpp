@@ -13,6 +13,7 @@
 #include "pipeline/dataset/dataset.h"
 #include "pipeline/dataset/inspect.h"
 #include "pipeline/dataset/sha256.h"
+#include "tests/test_motion_support.h"
 #include "tests/test_support.h"
 
 using namespace ego4o;
@@ -23,32 +24,22 @@ namespace {
 
 // A walking-like motion by forward kinematics: swinging thighs and arms, a heading and forward travel.
 core::SmplMotion synthetic_motion(int frames, double fps, double heading_rad, double phase = 0.0) {
-  core::SmplMotion m;
-  m.fps = fps;
-  m.joints = core::JointSeq(frames, core::kBodyJoints);
-  m.R_world_bone.resize(static_cast<size_t>(frames) * core::kBodyJoints);
-  for (int t = 0; t < frames; ++t) {
-    const double s = t / fps;
-    std::vector<Mat3> local(core::kBodyJoints, Mat3::Identity());
+  auto m = test::motion_by_fk(frames, fps, [&](double s) {
+    test::FkPose p;
     const double w = 2 * M_PI * 1.1;
-    local[0] = core::rot_y(heading_rad) * core::rot_x(0.05 * std::sin(w * s));
-    local[core::kLHip] = core::rot_x(0.5 * std::sin(w * s + phase));
-    local[core::kRHip] = core::rot_x(-0.5 * std::sin(w * s + phase));
-    local[core::kLKnee] = core::rot_x(0.4 + 0.4 * std::sin(w * s + 1));
-    local[core::kRKnee] = core::rot_x(0.4 - 0.4 * std::sin(w * s + 1));
-    local[core::kLShoulder] = core::rot_z(-1.2) * core::rot_x(0.4 * std::sin(w * s));
-    local[core::kRShoulder] = core::rot_z(1.2) * core::rot_x(-0.4 * std::sin(w * s));
-    local[core::kLElbow] = core::rot_y(0.6 + 0.2 * std::sin(w * s));
-    local[core::kRElbow] = core::rot_y(-0.6 - 0.2 * std::sin(w * s));
-    local[core::kNeck] = core::rot_y(0.3 * std::sin(0.5 * w * s));
-    const Vec3 pelvis =
-        core::rot_y(heading_rad) * Vec3(0.3, 0, 1.2 * s) + Vec3(0.5, 0.95 + 0.02 * std::sin(2 * w * s), -1.0);
-    const auto fk = core::smpl_forward_kinematics(local, pelvis);
-    for (int j = 0; j < core::kBodyJoints; ++j) {
-      m.joints.at(t, j) = fk.p_world_m[j];
-      m.rot(t, j) = fk.R_world_bone[j];
-    }
-  }
+    p.local[0] = core::rot_y(heading_rad) * core::rot_x(0.05 * std::sin(w * s));
+    p.local[core::kLHip] = core::rot_x(0.5 * std::sin(w * s + phase));
+    p.local[core::kRHip] = core::rot_x(-0.5 * std::sin(w * s + phase));
+    p.local[core::kLKnee] = core::rot_x(0.4 + 0.4 * std::sin(w * s + 1));
+    p.local[core::kRKnee] = core::rot_x(0.4 - 0.4 * std::sin(w * s + 1));
+    p.local[core::kLShoulder] = core::rot_z(-1.2) * core::rot_x(0.4 * std::sin(w * s));
+    p.local[core::kRShoulder] = core::rot_z(1.2) * core::rot_x(-0.4 * std::sin(w * s));
+    p.local[core::kLElbow] = core::rot_y(0.6 + 0.2 * std::sin(w * s));
+    p.local[core::kRElbow] = core::rot_y(-0.6 - 0.2 * std::sin(w * s));
+    p.local[core::kNeck] = core::rot_y(0.3 * std::sin(0.5 * w * s));
+    p.pelvis_m = core::rot_y(heading_rad) * Vec3(0.3, 0, 1.2 * s) + Vec3(0.5, 0.95 + 0.02 * std::sin(2 * w * s), -1.0);
+    return p;
+  });
   double min_y = 1e9;
   for (const auto& p : m.joints.p_m) min_y = std::min(min_y, p.y());
   for (auto& p : m.joints.p_m) p.y() -= min_y;

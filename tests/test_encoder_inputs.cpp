@@ -10,6 +10,7 @@
 #include "pipeline/dataset/builder.h"
 #include "pipeline/features/mirror.h"
 #include "pipeline/imu/synthesize.h"
+#include "test_motion_support.h"
 
 using namespace ego4o;
 using namespace ego4o::capture;
@@ -21,27 +22,18 @@ constexpr int kLW = 1;  // location index of LW (dataset order H, LW, RW, LP, RP
 // An asymmetric motion by forward kinematics (left arm raised and swinging, right knee bent, turning and
 // travelling), so that a wrong partner, sign or site shows in its IMUs.
 core::SmplMotion lopsided_motion(int frames, double fps) {
-  core::SmplMotion m;
-  m.fps = fps;
-  m.joints = core::JointSeq(frames, core::kBodyJoints);
-  m.R_world_bone.resize(static_cast<size_t>(frames) * core::kBodyJoints);
-  for (int t = 0; t < frames; ++t) {
-    const double s = t / fps;
-    std::vector<core::Mat3> local(core::kBodyJoints, core::Mat3::Identity());
-    local[0] = core::rot_y(0.3 + 0.8 * s) * core::rot_x(0.1 * std::sin(5 * s));
-    local[core::kLShoulder] = core::rot_z(-0.4) * core::rot_x(0.9 * std::sin(4 * s));
-    local[core::kLElbow] = core::rot_y(0.9 + 0.3 * std::sin(6 * s));
-    local[core::kRShoulder] = core::rot_z(1.1);
-    local[core::kRHip] = core::rot_x(-0.6 * std::sin(3 * s));
-    local[core::kRKnee] = core::rot_x(0.7);
-    local[core::kNeck] = core::rot_y(0.4 * std::sin(2 * s)) * core::rot_z(0.2);
-    const auto fk = core::smpl_forward_kinematics(local, core::Vec3(0.4 * s, 0.95, 0.9 * s * s));
-    for (int j = 0; j < core::kBodyJoints; ++j) {
-      m.joints.at(t, j) = fk.p_world_m[j];
-      m.rot(t, j) = fk.R_world_bone[j];
-    }
-  }
-  return m;
+  return test::motion_by_fk(frames, fps, [](double s) {
+    test::FkPose p;
+    p.local[0] = core::rot_y(0.3 + 0.8 * s) * core::rot_x(0.1 * std::sin(5 * s));
+    p.local[core::kLShoulder] = core::rot_z(-0.4) * core::rot_x(0.9 * std::sin(4 * s));
+    p.local[core::kLElbow] = core::rot_y(0.9 + 0.3 * std::sin(6 * s));
+    p.local[core::kRShoulder] = core::rot_z(1.1);
+    p.local[core::kRHip] = core::rot_x(-0.6 * std::sin(3 * s));
+    p.local[core::kRKnee] = core::rot_x(0.7);
+    p.local[core::kNeck] = core::rot_y(0.4 * std::sin(2 * s)) * core::rot_z(0.2);
+    p.pelvis_m = core::Vec3(0.4 * s, 0.95, 0.9 * s * s);
+    return p;
+  });
 }
 
 // ImuTracks -> [1, T, 5, 12] in the dataset's raw layout (acc, then R row-major).

@@ -15,6 +15,7 @@
 #include "pipeline/imu/imu.h"
 #include "pipeline/refine/refine.h"
 #include "test_encoder_support.h"
+#include "test_motion_support.h"
 
 using namespace ego4o;
 using core::Mat3;
@@ -27,32 +28,23 @@ constexpr double kFps = 30.0;
 // A walk-like motion on the SMPL rest skeleton at 30 fps: every limb and the spine swing, the root turns and
 // moves, so accelerations and orientations are far from constant.
 core::SmplMotion swinging_motion(int frames) {
-  core::SmplMotion m;
-  m.fps = kFps;
-  m.joints = core::JointSeq(frames, core::kBodyJoints);
-  m.R_world_bone.resize(static_cast<size_t>(frames) * core::kBodyJoints);
-  for (int t = 0; t < frames; ++t) {
-    const double s = t / kFps, w = 2.0 * M_PI * 0.8;
-    std::vector<Mat3> local(core::kBodyJoints, Mat3::Identity());
-    local[0] = core::rot_y(0.4 * s);
-    local[1] = core::rot_x(0.5 * std::sin(w * s));
-    local[2] = core::rot_x(-0.5 * std::sin(w * s));
-    local[4] = core::rot_x(0.6 * (1 + std::sin(w * s + 1)));
-    local[5] = core::rot_x(0.6 * (1 + std::sin(w * s + 2)));
-    local[3] = core::rot_z(0.1 * std::sin(w * s));
-    local[16] = core::rot_z(-1.0 + 0.3 * std::sin(w * s));
-    local[17] = core::rot_z(1.0 + 0.3 * std::cos(w * s));
-    local[18] = core::rot_y(0.8 * std::sin(w * s + 0.5));
-    local[19] = core::rot_y(-0.8 * std::sin(w * s));
-    local[15] = core::rot_x(0.2 * std::sin(0.5 * w * s));
-    const Vec3 pelvis(0.3 * std::sin(0.5 * s), 0.92 + 0.02 * std::sin(2 * w * s), 1.1 * s);
-    const auto fk = core::smpl_forward_kinematics(local, pelvis);
-    for (int j = 0; j < core::kBodyJoints; ++j) {
-      m.joints.at(t, j) = fk.p_world_m[j];
-      m.rot(t, j) = fk.R_world_bone[j];
-    }
-  }
-  return m;
+  return test::motion_by_fk(frames, kFps, [](double s) {
+    const double w = 2.0 * M_PI * 0.8;
+    test::FkPose p;
+    p.local[0] = core::rot_y(0.4 * s);
+    p.local[1] = core::rot_x(0.5 * std::sin(w * s));
+    p.local[2] = core::rot_x(-0.5 * std::sin(w * s));
+    p.local[4] = core::rot_x(0.6 * (1 + std::sin(w * s + 1)));
+    p.local[5] = core::rot_x(0.6 * (1 + std::sin(w * s + 2)));
+    p.local[3] = core::rot_z(0.1 * std::sin(w * s));
+    p.local[16] = core::rot_z(-1.0 + 0.3 * std::sin(w * s));
+    p.local[17] = core::rot_z(1.0 + 0.3 * std::cos(w * s));
+    p.local[18] = core::rot_y(0.8 * std::sin(w * s + 0.5));
+    p.local[19] = core::rot_y(-0.8 * std::sin(w * s));
+    p.local[15] = core::rot_x(0.2 * std::sin(0.5 * w * s));
+    p.pelvis_m = Vec3(0.3 * std::sin(0.5 * s), 0.92 + 0.02 * std::sin(2 * w * s), 1.1 * s);
+    return p;
+  });
 }
 
 at::Tensor joints_tensor(const core::SmplMotion& m) {
