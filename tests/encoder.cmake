@@ -2,7 +2,7 @@
 # All unit tests on tiny in-memory models and synthetic datasets (no data, seconds each).
 ego4o_add_test(test_encoder_setups LABEL unit LIBS ego4o_capture)
 # The mirror test synthesises IMUs from a motion and its mirror (the dataset builder's mirror_motion).
-ego4o_add_test(test_encoder_inputs LABEL unit LIBS ego4o_capture ego4o_dataset ego4o_imu)
+ego4o_add_test(test_encoder_inputs LABEL unit LIBS ego4o_capture ego4o_dataset ego4o_imu ego4o_features)
 ego4o_add_test(test_encoder_model LABEL unit LIBS ego4o_capture)
 ego4o_add_test(test_encoder_train LABEL unit LIBS ego4o_capture)
 ego4o_add_test(test_encoder_eval LABEL unit LIBS ego4o_capture)

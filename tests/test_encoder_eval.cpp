@@ -139,12 +139,13 @@ TEST_CASE("mirror averaging asks about each window's mirror and averages its joi
   const auto mean = torch::zeros({263}), stdv = torch::ones({263});
   const auto dir = test::temp_dir("encoder_mirror");
   std::vector<at::Tensor> imus, actives;
-  const auto truth = oracle(ds.val);
-  // The ground truth whatever it is asked, so the average is that of the truth and its mirror image.
+  // The ground truth when asked about the window, the truth lifted by 10 cm when asked about its mirror: the
+  // average is the truth's with its mirror image, lifted by 5 cm, and the feature error is the direct one's.
+  const auto truth = oracle(ds.val), lifted = oracle(ds.val, 0.1f);
   FeaturePredictor recording = [&](const at::Tensor& imu, const at::Tensor& active, const std::vector<int64_t>& ids) {
     imus.push_back(imu.clone());
     actives.push_back(active.clone());
-    return truth(imu, active, ids);
+    return imus.size() == 1 ? truth(imu, active, ids) : lifted(imu, active, ids);
   };
   CaptureEvalOptions opt;
   opt.setups = parse_setups("LW+LP+H");
@@ -161,7 +162,9 @@ TEST_CASE("mirror averaging asks about each window's mirror and averages its joi
 
   const auto d = read_joint_dump((dir / "LW+LP+H.json").string());
   const auto gt = d.data.select(1, 0);
-  CHECK(torch::allclose(d.data.select(1, 1), 0.5 * (gt + mirror_joint_positions(gt)), 1e-5, 1e-6));
+  const auto expected =
+      0.5 * (gt + restore_mirrored_bone_lengths(mirror_joint_positions(gt))) + torch::tensor({0.f, 0.05f, 0.f});
+  CHECK(torch::allclose(d.data.select(1, 1), expected, 1e-5, 1e-5));
   CHECK(rep.setups[0].mpjpe_mm > 1.0);  // the synthetic bodies are not symmetric
 }
 

@@ -8,6 +8,7 @@
 #include "pipeline/capture/inputs.h"
 #include "pipeline/core/skeleton.h"
 #include "pipeline/dataset/builder.h"
+#include "pipeline/features/humanml3d.h"
 #include "pipeline/features/mirror.h"
 #include "pipeline/imu/synthesize.h"
 #include "test_motion_support.h"
@@ -170,4 +171,31 @@ TEST_CASE("the mirrored active set swaps each wrist and pocket with its partner;
   CHECK_THROWS_WITH(mirror_imu(torch::zeros({1, 4, 5, 9})), Catch::Contains("[.., 5, 12]"));
   CHECK_THROWS_WITH(mirror_active(torch::zeros({2, 4})), Catch::Contains("[.., 5]"));
   CHECK_THROWS_WITH(mirror_joint_positions(torch::zeros({4, 24, 3})), Catch::Contains("[.., 22, 3]"));
+}
+
+TEST_CASE("a body on the target skeleton, mirrored and back, keeps the target's bone lengths", "[mirror]") {
+  // HumanML3D's target skeleton is not symmetric (left and right bones differ by up to 9 mm), so the mirror
+  // alone swaps lengths between partners; restore_mirrored_bone_lengths gives each bone its own back.
+  const auto& target = features::target_skeleton_joints_m();
+  auto joints = torch::zeros({2, 22, 3}, torch::kDouble);
+  for (int t = 0; t < 2; ++t)
+    for (int j = 0; j < 22; ++j)
+      for (int c = 0; c < 3; ++c) joints[t][j][c] = target[static_cast<size_t>(j)][c] + 0.3 * t;
+  auto bone_lengths = [](const at::Tensor& x) {
+    std::vector<at::Tensor> b;
+    for (int j = 1; j < 22; ++j) b.push_back((x.select(-2, j) - x.select(-2, core::kSmplParents[j])).norm(2, -1));
+    return torch::stack(b, -1);
+  };
+  const auto mirrored = mirror_joint_positions(joints);
+  REQUIRE((bone_lengths(mirrored) - bone_lengths(joints)).abs().max().item<double>() > 0.004);
+  const auto restored = restore_mirrored_bone_lengths(mirrored);
+  CHECK((bone_lengths(restored) - bone_lengths(joints)).abs().max().item<double>() < 1e-6);
+  CHECK(torch::equal(restored.select(-2, 0), mirrored.select(-2, 0)));  // the pelvis stays
+  // Each bone keeps the mirrored direction.
+  for (int j = 1; j < 22; ++j) {
+    const int p = core::kSmplParents[j];
+    const auto a = restored.select(-2, j) - restored.select(-2, p), b = mirrored.select(-2, j) - mirrored.select(-2, p);
+    CHECK(torch::allclose(a / a.norm(2, -1, true), b / b.norm(2, -1, true), 1e-9, 1e-12));
+  }
+  CHECK_THROWS_WITH(restore_mirrored_bone_lengths(torch::zeros({3, 21, 3})), Catch::Contains("[.., 22, 3]"));
 }

@@ -12,7 +12,7 @@ add_library(ego4o_capture STATIC
 )
 target_include_directories(ego4o_capture PUBLIC ${PROJECT_SOURCE_DIR})
 # Only the dataset's header-only types (dataset.h) are used; the dataset library itself is not linked.
-target_link_libraries(ego4o_capture PUBLIC ego4o_model ego4o_refine ego4o_core "${TORCH_LIBRARIES}" nlohmann_json::nlohmann_json
+target_link_libraries(ego4o_capture PUBLIC ego4o_model ego4o_refine ego4o_features ego4o_core "${TORCH_LIBRARIES}" nlohmann_json::nlohmann_json
                       spdlog::spdlog yaml-cpp)
 target_compile_options(ego4o_capture PRIVATE ${EGO4O_WARNINGS})
 

@@ -139,7 +139,10 @@ json CaptureReport::to_json() const {
   if (code_temperature > 0) j["code_temperature"] = code_temperature;
   for (const auto& s : setups) j["setups"][s.name] = capture::to_json(s);
   if (mean_paper) j["mean"] = capture::to_json(*mean_paper);
-  if (refine) j["refine"] = {{"config", refine->to_json()}, {"cost", refine_stats.to_json()}};
+  if (refine) {
+    // With the mirror, every window-setup is refined twice (direct and mirrored): the cost counts both.
+    j["refine"] = {{"config", refine->to_json()}, {"cost", refine_stats.to_json()}, {"branches", mirror ? 2 : 1}};
+  }
   return j;
 }
 
@@ -154,7 +157,7 @@ std::string CaptureReport::to_markdown() const {
     out += fmt::format(
         "\nrefinement: energy {:.4g} -> {:.4g} per window, {} evaluations, {:.0f} ms per window-setup{} ({:.1f} s)\n",
         refine_stats.energy_before / n, refine_stats.energy_after / n, refine_stats.evaluations,
-        1000.0 * refine_stats.seconds / n, mirror ? " and per mirror" : "", refine_stats.seconds);
+        1000.0 * refine_stats.seconds / n, mirror ? " and branch (direct, mirror)" : "", refine_stats.seconds);
   }
   return out;
 }
@@ -208,8 +211,9 @@ CaptureReport evaluate_capture(const FeaturePredictor& predict, const at::Tensor
       auto pj = model::recover_from_ric(model::denormalise_features(pred, mean, stdv));
       if (opt.mirror) {
         const auto pred_m = predict_checked(mirror_imu(imu), mirror_active(active));
-        pj = 0.5 *
-             (pj + mirror_joint_positions(model::recover_from_ric(model::denormalise_features(pred_m, mean, stdv))));
+        const auto back = restore_mirrored_bone_lengths(
+            mirror_joint_positions(model::recover_from_ric(model::denormalise_features(pred_m, mean, stdv))));
+        pj = 0.5 * (pj + back);
       }
       const auto gj = v.joints.index_select(0, idx);
       for (size_t i = 0; i < ids.size(); ++i) {
@@ -223,7 +227,7 @@ CaptureReport evaluate_capture(const FeaturePredictor& predict, const at::Tensor
     sum.mask = setup.mask;
     sum.feature_mse = mse_sum / std::max<double>(1.0, static_cast<double>(windows.size()));
     if (opt.log_progress) {
-      spdlog::info("eval {} {}: mpjpe {:.2f} mm, pa {:.2f} mm, jitter {:.3f} km/s^3 ({:.1f} s)", model_name, setup.name,
+      spdlog::info("eval {} {}: mpjpe {:.2f} mm, pa {:.2f} mm, jitter {:.3f} km/s^3 ({:.1f} s)", rep.model, setup.name,
                    sum.mpjpe_mm, sum.pa_mpjpe_mm, sum.jitter_km_s3,
                    std::chrono::duration<double>(Clock::now() - ts).count());
     }

@@ -8,6 +8,7 @@
 #include <stdexcept>
 
 #include "pipeline/core/skeleton.h"
+#include "pipeline/features/humanml3d.h"
 
 namespace ego4o::capture {
 
@@ -128,6 +129,26 @@ at::Tensor mirror_joint_positions(const at::Tensor& joints) {
   for (int j = 0; j < core::kBodyJoints; ++j) partner[static_cast<size_t>(j)] = core::kSmplMirror[j];
   const auto sign = torch::tensor({-1.0f, 1.0f, 1.0f}).to(joints.options());
   return (joints.index_select(-2, index_tensor(partner.data(), partner.size(), joints)) * sign).contiguous();
+}
+
+at::Tensor restore_mirrored_bone_lengths(const at::Tensor& joints) {
+  if (!joints.defined() || joints.dim() < 2 || joints.size(-2) != core::kBodyJoints || joints.size(-1) != 3) {
+    std::ostringstream s;
+    s << "restore_mirrored_bone_lengths: joints must be [.., 22, 3], got "
+      << (joints.defined() ? joints.sizes() : at::IntArrayRef{});
+    throw std::invalid_argument(s.str());
+  }
+  const auto& target = features::target_offsets_m();
+  std::vector<at::Tensor> out(core::kBodyJoints);
+  out[0] = joints.select(-2, 0);
+  for (int j = 1; j < core::kBodyJoints; ++j) {  // SMPL order: every parent comes before its children
+    const int parent = core::kSmplParents[j];
+    const double ratio =
+        target[static_cast<size_t>(j)].norm() / target[static_cast<size_t>(core::kSmplMirror[j])].norm();
+    out[static_cast<size_t>(j)] =
+        out[static_cast<size_t>(parent)] + (joints.select(-2, j) - joints.select(-2, parent)) * ratio;
+  }
+  return torch::stack(out, -2);
 }
 
 }  // namespace ego4o::capture

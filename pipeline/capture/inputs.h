@@ -47,13 +47,19 @@ at::Tensor build_baseline_inputs(const at::Tensor& imu, const at::Tensor& active
 // carried through to the sensors, so that a model trained on mirrored clips can also be asked about the mirror
 // of what it measures. The world is reflected in its YZ plane, M = diag(-1, 1, 1): Y stays up and a window's
 // first-frame facing stays +Z. Each wrist and pocket sensor takes its partner's place (the head stays), with
-// acc -> M acc and R_world_sensor -> M R M, exactly the IMUs synthesised from the mirrored motion (the sensor
-// sites are mirror images of each other, sites.cpp).
+// acc -> M acc and R_world_sensor -> M R M: exactly the IMUs synthesised from the mirrored motion (the sensor
+// sites are mirror images of each other, sites.cpp); with the noise model, a draw from the same distribution.
 //   imu [.., 5, 12] (raw dataset layout) -> the same shape.
 at::Tensor mirror_imu(const at::Tensor& imu);
 //   active [.., 5] -> each location's partner's flag.
 at::Tensor mirror_active(const at::Tensor& active);
 //   joints [.., 22, 3] -> x negated, each joint with its partner (core::kSmplMirror): features::mirror_joints.
 at::Tensor mirror_joint_positions(const at::Tensor& joints);
+// Both models predict joints on HumanML3D's target skeleton (features::target_offsets_m), whose left and right
+// bones differ by up to 9 mm, so a prediction mirrored back carries each bone with its partner's length. This
+// scales each bone (child joint j from its parent, down the chain from the pelvis, directions kept) by
+// |target bone j| / |target bone partner(j)|: joints on the target skeleton, mirrored, come back to it exactly.
+//   joints [.., 22, 3] (after mirror_joint_positions) -> the same shape.
+at::Tensor restore_mirrored_bone_lengths(const at::Tensor& joints);
 
 }  // namespace ego4o::capture
