@@ -94,6 +94,14 @@ at::Tensor index_tensor(const int64_t* begin, size_t n, const at::Tensor& like) 
       .to(like.device());
 }
 
+void check_joints(const at::Tensor& joints, const char* who) {
+  if (!joints.defined() || joints.dim() < 2 || joints.size(-2) != core::kBodyJoints || joints.size(-1) != 3) {
+    std::ostringstream s;
+    s << who << ": joints must be [.., 22, 3], got " << (joints.defined() ? joints.sizes() : at::IntArrayRef{});
+    throw std::invalid_argument(s.str());
+  }
+}
+
 }  // namespace
 
 at::Tensor mirror_imu(const at::Tensor& imu) {
@@ -119,12 +127,7 @@ at::Tensor mirror_active(const at::Tensor& active) {
 }
 
 at::Tensor mirror_joint_positions(const at::Tensor& joints) {
-  if (!joints.defined() || joints.dim() < 2 || joints.size(-2) != core::kBodyJoints || joints.size(-1) != 3) {
-    std::ostringstream s;
-    s << "mirror_joint_positions: joints must be [.., 22, 3], got "
-      << (joints.defined() ? joints.sizes() : at::IntArrayRef{});
-    throw std::invalid_argument(s.str());
-  }
+  check_joints(joints, "mirror_joint_positions");
   std::array<int64_t, core::kBodyJoints> partner{};
   for (int j = 0; j < core::kBodyJoints; ++j) partner[static_cast<size_t>(j)] = core::kSmplMirror[j];
   const auto sign = torch::tensor({-1.0f, 1.0f, 1.0f}).to(joints.options());
@@ -132,12 +135,7 @@ at::Tensor mirror_joint_positions(const at::Tensor& joints) {
 }
 
 at::Tensor restore_mirrored_bone_lengths(const at::Tensor& joints) {
-  if (!joints.defined() || joints.dim() < 2 || joints.size(-2) != core::kBodyJoints || joints.size(-1) != 3) {
-    std::ostringstream s;
-    s << "restore_mirrored_bone_lengths: joints must be [.., 22, 3], got "
-      << (joints.defined() ? joints.sizes() : at::IntArrayRef{});
-    throw std::invalid_argument(s.str());
-  }
+  check_joints(joints, "restore_mirrored_bone_lengths");
   const auto& target = features::target_offsets_m();
   std::vector<at::Tensor> out(core::kBodyJoints);
   out[0] = joints.select(-2, 0);
