@@ -6,6 +6,7 @@
 #include "pipeline/core/clock.h"
 #include "pipeline/core/skeleton.h"
 #include "pipeline/imu/imu.h"
+#include "tests/test_motion_support.h"
 
 using namespace ego4o;
 using core::Mat3;
@@ -158,28 +159,15 @@ TEST_CASE("synthesised tracks survive 120 -> 30 Hz", "[imu][resample]") {
   // A smooth motion at 120 Hz and the same motion synthesised directly at 30 Hz: after resampling
   // the orientations agree exactly and the accelerations within the stencils' difference.
   auto pose_at = [](double t) {
-    std::vector<Mat3> local(core::kBodyJoints, Mat3::Identity());
-    local[core::kLElbow] = core::rot_y(0.7 * std::sin(kTwoPi * 0.6 * t));
-    local[core::kLShoulder] = core::rot_z(-0.8 + 0.2 * std::sin(kTwoPi * 0.4 * t));
-    local[0] = core::rot_y(0.3 * t);
-    return core::smpl_forward_kinematics(local, Vec3(0.2 * std::sin(kTwoPi * 0.5 * t), 0.92, 0.5 * t));
+    test::FkPose p;
+    p.local[core::kLElbow] = core::rot_y(0.7 * std::sin(kTwoPi * 0.6 * t));
+    p.local[core::kLShoulder] = core::rot_z(-0.8 + 0.2 * std::sin(kTwoPi * 0.4 * t));
+    p.local[0] = core::rot_y(0.3 * t);
+    p.pelvis_m = Vec3(0.2 * std::sin(kTwoPi * 0.5 * t), 0.92, 0.5 * t);
+    return p;
   };
-  auto motion = [&](double fps, int frames) {
-    core::SmplMotion m;
-    m.fps = fps;
-    m.joints = core::JointSeq(frames, core::kBodyJoints);
-    m.R_world_bone.resize(static_cast<size_t>(frames) * core::kBodyJoints);
-    for (int t = 0; t < frames; ++t) {
-      const auto fk = pose_at(t / fps);
-      for (int j = 0; j < core::kBodyJoints; ++j) {
-        m.joints.at(t, j) = fk.p_world_m[j];
-        m.rot(t, j) = fk.R_world_bone[j];
-      }
-    }
-    return m;
-  };
-  const auto hi = imu::resample(imu::synthesize(motion(120.0, 1201)), 30.0);
-  const auto lo = imu::synthesize(motion(30.0, 301));
+  const auto hi = imu::resample(imu::synthesize(test::motion_by_fk(1201, 120.0, pose_at)), 30.0);
+  const auto lo = imu::synthesize(test::motion_by_fk(301, 30.0, pose_at));
   REQUIRE(hi.frames == lo.frames);
   double acc_err = 0.0, acc_peak = 0.0, rot_err = 0.0;
   for (int s = 0; s < core::kNumImuLocations; ++s) {

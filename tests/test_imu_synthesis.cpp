@@ -6,6 +6,7 @@
 
 #include "pipeline/core/skeleton.h"
 #include "pipeline/imu/imu.h"
+#include "tests/test_motion_support.h"
 
 using namespace ego4o;
 using core::Mat3;
@@ -13,27 +14,8 @@ using core::Vec3;
 
 namespace {
 
-struct Pose {
-  std::vector<Mat3> local = std::vector<Mat3>(core::kBodyJoints, Mat3::Identity());
-  Vec3 pelvis_m = Vec3(0.0, 0.92, 0.0);
-};
+using Pose = test::FkPose;
 using PoseFn = std::function<Pose(double t_s)>;
-
-core::SmplMotion make_motion(const PoseFn& pose, double fps, int frames) {
-  core::SmplMotion m;
-  m.fps = fps;
-  m.joints = core::JointSeq(frames, core::kBodyJoints);
-  m.R_world_bone.resize(static_cast<size_t>(frames) * core::kBodyJoints);
-  for (int t = 0; t < frames; ++t) {
-    const Pose p = pose(t / fps);
-    const auto fk = core::smpl_forward_kinematics(p.local, p.pelvis_m);
-    for (int j = 0; j < core::kBodyJoints; ++j) {
-      m.joints.at(t, j) = fk.p_world_m[j];
-      m.rot(t, j) = fk.R_world_bone[j];
-    }
-  }
-  return m;
-}
 
 // The sites written out again from the documented numbers (docs/DATA.md), independently of sites.cpp.
 Vec3 site_from_fk(const core::FkResult& fk, int s) {
@@ -93,7 +75,7 @@ TEST_CASE("stencil spans about 1/15 s at every rate", "[imu][synthesis]") {
 }
 
 TEST_CASE("sites sit where the documentation says, in T-pose", "[imu][synthesis]") {
-  const auto m = make_motion([](double) { return Pose{}; }, 120.0, 3);
+  const auto m = test::motion_by_fk(3, 120.0, [](double) { return Pose{}; });
   const auto& P = m.joints;
   const Vec3 lw = imu::site_position(imu::sensor_site(core::ImuLocation::LW), m, 0);
   CHECK((lw - (P.at(0, 18) + 0.88 * (P.at(0, 20) - P.at(0, 18)) + Vec3(0, 0.03, 0))).norm() < 1e-12);
@@ -109,7 +91,7 @@ TEST_CASE("sites sit where the documentation says, in T-pose", "[imu][synthesis]
   // A watch on the back of the wrist stays there when the forearm turns.
   Pose bent;
   bent.local[core::kLElbow] = core::rot_x(M_PI / 2);  // pronate the left forearm 90 degrees
-  const auto mb = make_motion([&](double) { return bent; }, 120.0, 3);
+  const auto mb = test::motion_by_fk(3, 120.0, [&](double) { return bent; });
   const Vec3 lwb = imu::site_position(imu::sensor_site(core::ImuLocation::LW), mb, 0);
   CHECK((lwb - (mb.joints.at(0, 18) + 0.88 * (mb.joints.at(0, 20) - mb.joints.at(0, 18)) + Vec3(0, 0, 0.03))).norm() <
         1e-12);
@@ -125,7 +107,7 @@ TEST_CASE("stencil acceleration of a translating body is exact up to the stencil
   };
   for (double fps : {120.0, 60.0, 30.0, 100.0}) {
     const int frames = static_cast<int>(4 * fps);
-    const auto tracks = imu::synthesize(make_motion(pose, fps, frames));
+    const auto tracks = imu::synthesize(test::motion_by_fk(frames, fps, pose));
     const int n = imu::stencil_frames(fps);
     auto factor = [&](int m) {  // (p(t-h) - 2p(t) + p(t+h)) / h^2 = -A w^2 sin(wt) * factor for a sinusoid
       const double x = w * m / fps;
@@ -159,7 +141,7 @@ TEST_CASE("stencil acceleration of a rotating forearm matches the analytic deriv
   };
   const double fps = 120.0;
   const int frames = 360;
-  const auto motion = make_motion(pose, fps, frames);
+  const auto motion = test::motion_by_fk(frames, fps, pose);
   // p = p_elbow + R(theta) r  =>  a = R(theta) (K^2 theta'^2 + K theta'') r,  K = [u]x.
   Mat3 K;
   K << 0, -u.z(), u.y(), u.z(), 0, -u.x(), -u.y(), u.x(), 0;
@@ -210,7 +192,7 @@ TEST_CASE("stencil acceleration of a rotating forearm matches the analytic deriv
 TEST_CASE("whole-body motion: stencil of the site positions, close to the continuous derivative", "[imu][synthesis]") {
   const double fps = 120.0;
   const int frames = 600;
-  const auto motion = make_motion(general_pose, fps, frames);
+  const auto motion = test::motion_by_fk(frames, fps, general_pose);
   const auto tracks = imu::synthesize(motion);
   REQUIRE(tracks.frames == frames);
   REQUIRE(tracks.fps == fps);
@@ -247,7 +229,7 @@ TEST_CASE("whole-body motion: stencil of the site positions, close to the contin
 }
 
 TEST_CASE("sensor orientation is the bone's: the forearm and thigh directions follow the joints", "[imu][synthesis]") {
-  const auto motion = make_motion(general_pose, 120.0, 240);
+  const auto motion = test::motion_by_fk(240, 120.0, general_pose);
   const auto tracks = imu::synthesize(motion);
   struct Bone {
     core::ImuLocation loc;
@@ -280,7 +262,7 @@ TEST_CASE("specific force: +9.81 along the up axis at rest, and the round trip t
   hanging.local[core::kRElbow] = core::rot_y(0.7);
   hanging.local[0] = core::rot_y(0.9);
   for (const Pose& pose : {Pose{}, hanging}) {
-    const auto tracks = imu::synthesize(make_motion([&](double) { return pose; }, 60.0, 30));
+    const auto tracks = imu::synthesize(test::motion_by_fk(30, 60.0, [&](double) { return pose; }));
     for (const auto& tr : tracks.sensor) {
       for (int k = 0; k < tracks.frames; ++k) {
         REQUIRE(tr.acc_world_mps2[k].norm() < 1e-9);
@@ -305,7 +287,7 @@ TEST_CASE("specific force: +9.81 along the up axis at rest, and the round trip t
 }
 
 TEST_CASE("synthesis rejects motions it cannot use", "[imu][synthesis]") {
-  core::SmplMotion m = make_motion([](double) { return Pose{}; }, 120.0, 10);
+  core::SmplMotion m = test::motion_by_fk(10, 120.0, [](double) { return Pose{}; });
   m.fps = 0.0;
   CHECK_THROWS_AS(imu::synthesize(m), std::invalid_argument);
   m.fps = 120.0;
@@ -317,6 +299,6 @@ TEST_CASE("synthesis rejects motions it cannot use", "[imu][synthesis]") {
   small.R_world_bone.assign(5 * 21, Mat3::Identity());
   CHECK_THROWS_AS(imu::synthesize(small), std::invalid_argument);
   // Two frames: no second difference, zeros rather than garbage.
-  const auto two = imu::synthesize(make_motion([](double) { return Pose{}; }, 120.0, 2));
+  const auto two = imu::synthesize(test::motion_by_fk(2, 120.0, [](double) { return Pose{}; }));
   CHECK(two.sensor[1].acc_world_mps2[1].norm() == 0.0);
 }

@@ -9,9 +9,10 @@
 
 namespace ego4o::test {
 
+// The default: the rest pose, pelvis at standing height.
 struct FkPose {
   std::vector<core::Mat3> local = std::vector<core::Mat3>(core::kBodyJoints, core::Mat3::Identity());
-  core::Vec3 pelvis_m = core::Vec3::Zero();
+  core::Vec3 pelvis_m = core::Vec3(0.0, 0.92, 0.0);
 };
 
 // frames samples at fps; pose(t_s) gives each frame's local rotations (parent -> joint) and pelvis position.
