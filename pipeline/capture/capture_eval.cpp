@@ -206,14 +206,15 @@ CaptureReport evaluate_capture(const FeaturePredictor& predict, const at::Tensor
         }
         return pred;
       };
+      auto joints_of = [&](const at::Tensor& pred) {
+        return model::recover_from_ric(model::denormalise_features(pred, mean, stdv));
+      };
       const auto pred = predict_checked(imu, active);
       mse_sum += torch::mse_loss(pred, gt_feat).item<double>() * static_cast<double>(ids.size());
-      auto pj = model::recover_from_ric(model::denormalise_features(pred, mean, stdv));
+      auto pj = joints_of(pred);
       if (opt.mirror) {
-        const auto pred_m = predict_checked(mirror_imu(imu), mirror_active(active));
-        const auto back = restore_mirrored_bone_lengths(
-            mirror_joint_positions(model::recover_from_ric(model::denormalise_features(pred_m, mean, stdv))));
-        pj = 0.5 * (pj + back);
+        const auto back = mirror_joint_positions(joints_of(predict_checked(mirror_imu(imu), mirror_active(active))));
+        pj = 0.5 * (pj + restore_mirrored_bone_lengths(back));
       }
       const auto gj = v.joints.index_select(0, idx);
       for (size_t i = 0; i < ids.size(); ++i) {

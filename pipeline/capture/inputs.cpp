@@ -4,6 +4,7 @@
 #include <torch/torch.h>
 
 #include <array>
+#include <initializer_list>
 #include <sstream>
 #include <stdexcept>
 
@@ -94,22 +95,27 @@ at::Tensor index_tensor(const int64_t* begin, size_t n, const at::Tensor& like) 
       .to(like.device());
 }
 
-void check_joints(const at::Tensor& joints, const char* who) {
-  if (!joints.defined() || joints.dim() < 2 || joints.size(-2) != core::kBodyJoints || joints.size(-1) != 3) {
+// The mirror functions take any leading dimensions; `trailing` are the last ones they need.
+void check_trailing(const at::Tensor& t, std::initializer_list<int64_t> trailing, const char* who, const char* name,
+                    const char* shape) {
+  bool ok = t.defined() && t.dim() >= static_cast<int64_t>(trailing.size());
+  for (size_t i = 0; ok && i < trailing.size(); ++i)
+    ok = t.size(t.dim() - static_cast<int64_t>(trailing.size()) + static_cast<int64_t>(i)) == trailing.begin()[i];
+  if (!ok) {
     std::ostringstream s;
-    s << who << ": joints must be [.., 22, 3], got " << (joints.defined() ? joints.sizes() : at::IntArrayRef{});
+    s << who << ": " << name << " must be " << shape << ", got " << (t.defined() ? t.sizes() : at::IntArrayRef{});
     throw std::invalid_argument(s.str());
   }
+}
+
+void check_joints(const at::Tensor& joints, const char* who) {
+  check_trailing(joints, {core::kBodyJoints, 3}, who, "joints", "[.., 22, 3]");
 }
 
 }  // namespace
 
 at::Tensor mirror_imu(const at::Tensor& imu) {
-  if (!imu.defined() || imu.dim() < 2 || imu.size(-2) != core::kNumImuLocations || imu.size(-1) != kImuValues) {
-    std::ostringstream s;
-    s << "mirror_imu: imu must be [.., 5, 12], got " << (imu.defined() ? imu.sizes() : at::IntArrayRef{});
-    throw std::invalid_argument(s.str());
-  }
+  check_trailing(imu, {core::kNumImuLocations, kImuValues}, "mirror_imu", "imu", "[.., 5, 12]");
   // acc_x flips; (M R M)_ij = m_i m_j R_ij with m = (-1, 1, 1), row-major after the acceleration.
   static const std::array<float, kImuValues> kSign = {-1, 1, 1, 1, -1, -1, -1, 1, 1, -1, 1, 1};
   const auto sign = torch::from_blob(const_cast<float*>(kSign.data()), {kImuValues}, torch::kFloat).to(imu.options());
@@ -118,11 +124,7 @@ at::Tensor mirror_imu(const at::Tensor& imu) {
 }
 
 at::Tensor mirror_active(const at::Tensor& active) {
-  if (!active.defined() || active.dim() < 1 || active.size(-1) != core::kNumImuLocations) {
-    std::ostringstream s;
-    s << "mirror_active: active must be [.., 5], got " << (active.defined() ? active.sizes() : at::IntArrayRef{});
-    throw std::invalid_argument(s.str());
-  }
+  check_trailing(active, {core::kNumImuLocations}, "mirror_active", "active", "[.., 5]");
   return active.index_select(-1, index_tensor(kLocationMirror.data(), kLocationMirror.size(), active)).contiguous();
 }
 
