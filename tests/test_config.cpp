@@ -54,3 +54,35 @@ TEST_CASE("config errors name file, line and key", "[config]") {
   CHECK_THROWS_WITH(daemon::parse_daemon_config("a: [1, 2\n", "broken.yaml"), Catch::Contains("broken.yaml"));
   CHECK_THROWS_WITH(daemon::load_daemon_config("/nonexistent/ego4o.yaml"), Catch::Contains("/nonexistent/ego4o.yaml"));
 }
+
+TEST_CASE("aliases are followed, but one that contains itself or expands without bound is refused", "[config]") {
+  // Ordinary use: an anchor reused elsewhere.
+  const auto ok = core::ConfigReader::from_string("a: &n {x: 1}\nb: *n\n", "ok.yaml");
+  CHECK(ok.node()["b"]["x"].as<int>() == 1);
+  // A mapping that holds itself, and a list that holds itself: a cycle, not a deep config.
+  CHECK_THROWS_WITH(daemon::parse_daemon_config("stream: &a {calibration: *a}\n", "cyc.yaml"),
+                    Catch::Contains("cyc.yaml:") && Catch::Contains("nests deeper than 32 levels"));
+  CHECK_THROWS_WITH(core::ConfigReader::from_string("imu: &a [*a]\n", "cyc2.yaml"),
+                    Catch::Contains("cyc2.yaml:") && Catch::Contains("an alias that refers to itself"));
+  // Twenty levels of doubling: 2^20 values from 21 lines.
+  std::string laughs = "a0: &a0 [x, x]\n";
+  for (int i = 1; i <= 20; ++i) {
+    laughs += "a" + std::to_string(i) + ": &a" + std::to_string(i) + " [*a" + std::to_string(i - 1) + ", *a" +
+              std::to_string(i - 1) + "]\n";
+  }
+  CHECK_THROWS_WITH(core::ConfigReader::from_string(laughs, "laughs.yaml"),
+                    Catch::Contains("laughs.yaml:") && Catch::Contains("more than 100000 values"));
+}
+
+TEST_CASE("infinity and NaN are refused for every number, naming the key", "[config]") {
+  CHECK_THROWS_WITH(daemon::parse_daemon_config("stream:\n  calibration:\n    acc_std_max_mps2: .inf\n", "i.yaml"),
+                    Catch::Contains("i.yaml:3") && Catch::Contains("stream.calibration.acc_std_max_mps2") &&
+                        Catch::Contains("finite"));
+  CHECK_THROWS_WITH(daemon::parse_daemon_config("publish:\n  status_period_s: .nan\n", "n.yaml"),
+                    Catch::Contains("n.yaml:2") && Catch::Contains("publish.status_period_s"));
+  auto r = core::ConfigReader::from_string("v: [1.0, -.inf]\nw: [1.5, 2.5]\n", "v.yaml");
+  std::vector<double> v, w;
+  CHECK_THROWS_WITH(r.get("v", v), Catch::Contains("v.yaml:1") && Catch::Contains("finite numbers only"));
+  r.get("w", w);
+  CHECK(w == std::vector<double>{1.5, 2.5});
+}

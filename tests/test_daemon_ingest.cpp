@@ -117,8 +117,10 @@ TEST_CASE("lossless: producers sharing one ring (events) never overfill it", "[d
   CHECK(order.held() == 0);
 }
 
-TEST_CASE("samples with non-finite values, a non-unit orientation or an unknown location are refused, counted",
-          "[daemon][ingest]") {
+TEST_CASE(
+    "samples with non-finite or out-of-range values or stamps, a non-unit orientation or an unknown location "
+    "are refused, counted",
+    "[daemon][ingest]") {
   IngestSink sink(16, false);
   const double nan = std::numeric_limits<double>::quiet_NaN();
   auto good = sample(core::ImuLocation::LW, 0, 10);
@@ -135,11 +137,24 @@ TEST_CASE("samples with non-finite values, a non-unit orientation or an unknown 
   nan_q.q_world_sensor = core::Quat(nan, 0, 0, 0);
   auto bad_loc = good;
   bad_loc.location = static_cast<core::ImuLocation>(7);
-  for (const auto& s : {bad_acc, bad_gyro, zero_q, nan_q, bad_loc}) sink.push_imu(s);
+  // Finite, but no sensor measures them, and two of them interpolate to infinity.
+  auto huge_acc = good;
+  huge_acc.acc_mps2.x() = 1e308;
+  auto huge_gyro = good;
+  huge_gyro.gyro_radps->x() = -2e3;
+  // A stamp the frame grid cannot reach (a replayed file's garbage field).
+  auto far_stamp = good;
+  far_stamp.host_t_ns = std::numeric_limits<int64_t>::max();
+  for (const auto& s : {bad_acc, bad_gyro, zero_q, nan_q, bad_loc, huge_acc, huge_gyro, far_stamp}) sink.push_imu(s);
+  // The largest values a 400 g accelerometer or a 4000 deg/s gyro reports pass.
+  auto strong = good;
+  strong.acc_mps2 = stream::Vec3(3924, -3924, 0);
+  strong.gyro_radps = stream::Vec3(70, 0, -70);
+  sink.push_imu(strong);
   sink.push_imu(good);
   std::vector<IngestItem> out;
-  CHECK(sink.drain(out) == 2);
-  CHECK(sink.counters().invalid == 5);
+  CHECK(sink.drain(out) == 3);
+  CHECK(sink.counters().invalid == 8);
 }
 
 TEST_CASE("release() frees a lossless producer that nobody drains", "[daemon][ingest]") {

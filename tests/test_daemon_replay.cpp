@@ -2,6 +2,7 @@
 // truncated one replays up to its last chunk.
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cstring>
 #include <filesystem>
 #include <iostream>
@@ -36,10 +37,10 @@ std::string live_yaml(const std::string& rec, const std::string& sim_extra, bool
                                sim_extra);
 }
 
-std::string replay_yaml(const std::string& rec, const std::string& speed = "0", const std::string& publish_extra = "") {
+std::string replay_yaml(const std::string& rec, const std::string& speed = "0", const std::string& publish_extra = "",
+                        bool deterministic = true) {
   return test::daemon_yaml("  send_hwm: 100000\n  wait_for_subscribers: 1\n  wait_timeout_s: 5\n" + publish_extra,
-                           kStream +
-                               "  deterministic: true\n"
+                           kStream + (deterministic ? "  deterministic: true\n" : "") +
                                "imu:\n"
                                "  - driver: replay\n"
                                "    options:\n"
@@ -178,6 +179,42 @@ TEST_CASE("replaying a live run's recording reproduces its poses bit for bit", "
   CHECK(trunc.poses.size() < replay.poses.size());
   check_same(replay.poses, trunc.poses, trunc.poses.size() - 8);
   CHECK(has_event(trunc.events, v1::EVENT_KIND_ERROR));  // the replay driver reports the torn tail
+}
+
+TEST_CASE("the replay driver in a live (not deterministic) serve: its old stamps are not compared with the wall clock",
+          "[daemon][integration][replay]") {
+  zmq::context_t ctx(1);
+  const auto dir = test::daemon_temp_dir("daemon_replay_live");
+  const std::string rec = (dir / "two_s.e4rec").string();
+  const Run recorded =
+      run_daemon(ctx, live_yaml(rec, "      speed: 0\n      duration_s: 2\n", true), false, std::nullopt);
+  REQUIRE(recorded.result.exit_code == 0);
+  REQUIRE(recorded.poses.size() > 40);
+  // Served at speed 1 with drop-oldest rings and the silence fallback on: the fallback measures silence from
+  // the newest sample, so the frames follow the samples instead of jumping to today (all late, all absent).
+  const Run served = run_daemon(ctx, replay_yaml(rec, "1", "  status_period_s: 0.25\n", false), true, std::nullopt);
+  CHECK(served.result.exit_code == 0);
+  REQUIRE_FALSE(served.statuses.empty());
+  const auto& last = served.statuses.back();
+  CHECK(test::error_count(last, "late_samples") == 0);
+  CHECK(test::error_count(last, "resampler_skipped_frames") == 0);
+  bool all_present = false;
+  for (const auto& st : served.statuses) {
+    int present = 0;
+    for (const auto& x : st.sensors()) present += x.present();
+    all_present = all_present || present == 5;
+  }
+  CHECK(all_present);
+  // Before the fix every pose was published without sensors. Now they carry the sensors the recorded run's
+  // did (none only while the calibration window runs, as there).
+  auto with_all = [](const std::vector<v1::Pose>& v) {
+    return std::count_if(v.begin(), v.end(), [](const v1::Pose& p) { return p.active_sensors() == 0b11111; });
+  };
+  std::cout << "replay in serve: recorded " << recorded.poses.size() << " poses (" << with_all(recorded.poses)
+            << " with every sensor), served " << served.poses.size() << " (" << with_all(served.poses) << ")\n";
+  CHECK(served.poses.size() + 4 >= recorded.poses.size());
+  CHECK(with_all(served.poses) + 4 >= with_all(recorded.poses));
+  CHECK(with_all(recorded.poses) > 20);
 }
 
 TEST_CASE("deterministic runs and their replays agree, and start_recording mid-run writes a replayable file",

@@ -4,7 +4,10 @@
 
 #include <arpa/inet.h>
 #include <netinet/in.h>
+#include <sys/resource.h>
 #include <sys/socket.h>
+
+#include <csignal>
 
 #include <algorithm>
 #include <filesystem>
@@ -12,6 +15,7 @@
 #include <iostream>
 #include <random>
 
+#include "daemon/runtime/recorder.h"
 #include "drivers/replay/recording.h"
 #include "pipeline/core/clock.h"
 #include "pipeline/stream/estimator.h"
@@ -402,6 +406,91 @@ TEST_CASE("a failing runtime thread stops the daemon in order: exit code 1, the 
   CHECK(samples >= 5 * 4 * 5);  // at least the five steps' samples of five sensors were kept
 }
 
+namespace {
+
+// A process-wide cap on file sizes (RLIMIT_FSIZE) for one scope: a write past it fails with EFBIG, which
+// stands in for a full disk. SIGXFSZ is ignored meanwhile, so the write fails instead of killing the test.
+class FileSizeLimit {
+ public:
+  explicit FileSizeLimit(rlim_t bytes) {
+    previous_handler_ = std::signal(SIGXFSZ, SIG_IGN);
+    REQUIRE(::getrlimit(RLIMIT_FSIZE, &previous_) == 0);
+    rlimit l = previous_;
+    l.rlim_cur = bytes;
+    REQUIRE(::setrlimit(RLIMIT_FSIZE, &l) == 0);
+  }
+  ~FileSizeLimit() {
+    ::setrlimit(RLIMIT_FSIZE, &previous_);
+    std::signal(SIGXFSZ, previous_handler_);
+  }
+  FileSizeLimit(const FileSizeLimit&) = delete;
+  FileSizeLimit& operator=(const FileSizeLimit&) = delete;
+
+ private:
+  rlimit previous_{};
+  void (*previous_handler_)(int) = SIG_DFL;
+};
+
+}  // namespace
+
+TEST_CASE("a recording write error: every record after it is counted lost, and the file keeps what came before",
+          "[daemon][recording]") {
+  const auto dir = test::daemon_temp_dir("recorder_write_error");
+  const std::string path = (dir / "full.e4rec").string();
+  daemon::RecordSection opt;
+  opt.flush_records = 50;  // small chunks: several are written before the cap
+  constexpr int kPushed = 3000;
+  runtime::RecorderStats st;
+  {
+    FileSizeLimit cap(16 * 1024);
+    runtime::Recorder rec(path, opt, /*lossless=*/true, 0);
+    for (int k = 0; k < kPushed; ++k) {
+      stream::ImuSample s;
+      s.location = core::ImuLocation::LW;
+      s.seq = static_cast<uint64_t>(k);
+      s.host_t_ns = k * 10'000'000LL;
+      s.acc_mps2 = stream::Vec3(0, 9.81, 0);
+      s.q_world_sensor = core::Quat::Identity();
+      rec.push(s);
+    }
+    rec.stop();
+    st = rec.stats();
+  }
+  CHECK_THAT(st.error, Catch::Contains(path) && Catch::Contains("write failed"));
+  CHECK(st.dropped == 0);  // lossless: nothing refused by the queue
+  CHECK(st.records > 0);
+  CHECK(st.records + st.lost == kPushed);  // every record is either in the file or counted lost
+  CHECK(st.bytes <= 16 * 1024);
+  // The file holds exactly the chunks written before the error, read back like a crash-truncated file: no
+  // retry from the destructor appended anything after the torn chunk.
+  replay::RecordingReader r(path);
+  uint64_t samples = 0;
+  int64_t last_seq = -1;
+  while (auto x = r.next()) {
+    const auto* s = std::get_if<stream::ImuSample>(&*x);
+    REQUIRE(s);
+    CHECK(static_cast<int64_t>(s->seq) == last_seq + 1);
+    last_seq = static_cast<int64_t>(s->seq);
+    ++samples;
+  }
+  CHECK(samples == st.records);
+  CHECK_FALSE(r.report().clean_end);
+}
+
+TEST_CASE("a daemon whose recording failed goes on capturing and exits with status 1, naming the recording",
+          "[daemon][integration][recording]") {
+  const auto dir = test::daemon_temp_dir("daemon_recording_error");
+  const std::string rec = (dir / "full.e4rec").string();
+  auto opt = DaemonThread::options(test::daemon_yaml(
+      "", "record:\n  path: " + rec + "\n  flush_records: 20\nimu:\n  - driver: sim\n    options:\n      speed: 1\n"));
+  FileSizeLimit cap(8 * 1024);
+  DaemonThread d(std::move(opt), 1.5);
+  REQUIRE(d.wait_done(30.0));
+  CHECK(d.result().exit_code == 1);
+  CHECK_THAT(d.result().reason, Catch::Contains("--for-s") && Catch::Contains("the recording " + rec + " failed") &&
+                                    Catch::Contains("records lost"));
+}
+
 TEST_CASE("a sample stamped far in the future is refused and counted, and the poses go on", "[daemon][integration]") {
   zmq::context_t ctx(1);
   auto opt = DaemonThread::options(
@@ -451,6 +540,37 @@ TEST_CASE("a sequence number that jumps by billions is counted as one counter re
   uint64_t gaps = 0;
   for (const auto& x : statuses.back().sensors()) gaps += x.seq_gaps();
   CHECK(gaps == 1);  // the one lost sample, counted from the new numbering
+}
+
+TEST_CASE("a swapped pair is reordering, not loss, and a repeated sequence number is refused, all counted",
+          "[daemon][integration]") {
+  zmq::context_t ctx(1);
+  auto opt = DaemonThread::options(
+      test::daemon_yaml("  status_period_s: 0.5\n  wait_for_subscribers: 1\n  wait_timeout_s: 5\n", ""));
+  // Samples 20 and 21 come swapped (21, 20); sample 60 repeats 59's number (a retransmission), so 60 is lost.
+  opt.extra_sources.push_back(std::make_unique<ScriptedSource>("seq-order", [](int k, stream::ImuSample& s) {
+    if (k == 20) s.seq = 21;
+    if (k == 21) s.seq = 20;
+    if (k == 60) s.seq = 59;
+  }));
+  DaemonThread d(std::move(opt));
+  Subscriber sub(ctx, d.pub());
+  REQUIRE(d.wait_done(15.0));
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  sub.stop();
+  const auto statuses = sub.decoded<v1::Status>("status");
+  REQUIRE_FALSE(statuses.empty());
+  const auto& last = statuses.back();
+  CHECK(test::error_count(last, "seq_duplicate") == 1);
+  CHECK(test::error_count(last, "seq_reset") == 0);
+  CHECK(test::error_count(last, "resampler_duplicate") == 0);
+  CHECK(test::error_count(last, "resampler_overflow") == 0);
+  REQUIRE(last.sensors_size() == 1);
+  const auto& h = last.sensors(0);
+  CHECK(h.seq_gaps() == 1);  // number 60 only: the swap took its gap back
+  CHECK(h.seq_reordered() == 1);
+  CHECK(h.seq_duplicates() == 1);
+  CHECK(h.samples() == ScriptedSource::kSamples - 1);
 }
 
 namespace {

@@ -1,6 +1,7 @@
 // The replay driver: exact re-emission in order, pacing at any speed on a virtual clock, truncated files, loops.
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <filesystem>
@@ -366,6 +367,42 @@ TEST_CASE("looping replays shift time and sequence so both keep increasing") {
   CHECK(imu[50].host_t_ns == imu[0].host_t_ns + 50 * kPeriod);
   CHECK(imu[50].seq == imu[0].seq + 10);
   CHECK(imu[50].acc_mps2 == imu[0].acc_mps2);
+}
+
+TEST_CASE("a loop whose passes deliver no sample ends after one pass, saying why, instead of spinning") {
+  const auto dir = test::temp_dir("drv_replay_loop_empty");
+  // Only text: a config and a description, no sample to pace on.
+  const auto text_only = dir / "text.e4rec";
+  write_recording(text_only, 0, 1000);
+  // Samples, but the options filter every one out.
+  const auto filtered = dir / "filtered.e4rec";
+  write_recording(filtered, 50, 1000);
+  for (const bool only_text : {true, false}) {
+    auto c = config(only_text ? text_only : filtered, 1);
+    c.loop = true;
+    if (!only_text) {
+      c.camera = false;
+      c.imu = false;
+    }
+    ReplaySource src(c);
+    test::CollectSink sink;
+    src.start(sink);
+    for (int i = 0; i < 2000 && !src.finished(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    REQUIRE(src.finished());
+    src.stop();
+    CHECK(src.passes() == 1);
+    CHECK(sink.imu_count() == 0);
+    const auto events = sink.events();
+    const auto texts = std::count_if(events.begin(), events.end(),
+                                     [](const DriverEvent& e) { return e.type == DriverEventType::kRecordedText; });
+    CHECK(texts == 2);  // the config and the description, once
+    const auto err = std::find_if(events.begin(), events.end(),
+                                  [](const DriverEvent& e) { return e.type == DriverEventType::kError; });
+    REQUIRE(err != events.end());
+    CHECK_THAT(err->text, Catch::Contains("not looped") &&
+                              Catch::Contains(only_text ? "the recording holds none" : "options leave none"));
+    CHECK(events.back().type == DriverEventType::kEndOfStream);
+  }
 }
 
 TEST_CASE("replay config errors name file:line:key; a missing or foreign file names the path key") {

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <random>
 #include <vector>
 
@@ -326,4 +327,40 @@ TEST_CASE("late, duplicate and backlog samples are counted", "[resampler]") {
   CHECK(out.front().index == out.back().index - 9);
   CHECK(r.stats().frames_skipped == static_cast<uint64_t>(out.front().index - 30));
   CHECK(r.stats().frames_skipped > 200);
+}
+
+TEST_CASE("a stamp beyond the grid's range is dropped and counted, and a flush after a jump stays bounded",
+          "[resampler]") {
+  ResamplerConfig cfg;
+  cfg.max_backlog_frames = 10;
+  Resampler r(cfg);
+  std::vector<ResampledFrame> out;
+  ImuSample s;
+  s.location = ImuLocation::H;
+  s.q_world_sensor = Quat::Identity();
+  for (int i = 0; i < 20; ++i) {
+    s.host_t_ns = i * 10'000'000LL;
+    s.seq = i;
+    r.add(s);
+  }
+  // A replayed file whose last stamp is INT64_MAX: every frame up to it would be one allocation more.
+  s.host_t_ns = std::numeric_limits<int64_t>::max();
+  s.seq = 20;
+  r.add(s);
+  CHECK(r.stats().sensors[0].invalid == 1);
+  CHECK(r.stats().sensors[0].samples == 20);
+  CHECK(Resampler::time_in_range(Resampler::kMaxAbsTimeNs));
+  CHECK_FALSE(Resampler::time_in_range(-Resampler::kMaxAbsTimeNs - 1));
+  // The last valid stamp an hour later: the end of the stream emits the last max_backlog_frames only.
+  s.host_t_ns = 3600LL * core::kNsPerSecond;
+  s.seq = 21;
+  r.add(s);
+  r.flush(out);
+  REQUIRE_FALSE(out.empty());
+  CHECK(out.back().t_ns == s.host_t_ns);
+  // The 6 frames the first 0.19 s decided, the last max_backlog_frames whose deadline the jump passed,
+  // and the 3 after them up to the new sample.
+  CHECK(out.size() <= 6 + 10 + 3);
+  CHECK(r.stats().frames_skipped > 100'000);
+  for (size_t i = 1; i < out.size(); ++i) CHECK(out[i].index > out[i - 1].index);
 }

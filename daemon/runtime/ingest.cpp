@@ -7,6 +7,8 @@
 #include <cmath>
 #include <iterator>
 
+#include "pipeline/stream/resampler.h"
+
 namespace ego4o::runtime {
 
 IngestSink::IngestSink(size_t ring_capacity, bool lossless, size_t camera_capacity, size_t event_capacity)
@@ -48,15 +50,21 @@ void IngestSink::push_into(Ring& ring, IngestItem item) {
 
 namespace {
 
-bool finite(const stream::Vec3& v) { return v.allFinite(); }
+// Far beyond any wearable sensor's range (the widest MEMS accelerometers stop at 400 g, gyros at
+// 4000 deg/s = 70 rad/s), but small enough that interpolating two of them cannot overflow.
+constexpr double kMaxAccMps2 = 1e4;
+constexpr double kMaxGyroRadps = 1e3;
+
+bool in_range(const stream::Vec3& v, double bound) { return v.allFinite() && v.cwiseAbs().maxCoeff() <= bound; }
 
 // What push_imu accepts (see the class comment); the bound on |q| leaves room for float rounding
 // and drivers that normalise lazily, while a zero or garbage quaternion fails.
 bool valid_sample(const stream::ImuSample& s) {
   const int loc = core::index_of(s.location);
   if (loc < 0 || loc >= core::kNumImuLocations) return false;
-  if (!finite(s.acc_mps2)) return false;
-  if (s.gyro_radps && !finite(*s.gyro_radps)) return false;
+  if (!stream::Resampler::time_in_range(s.host_t_ns)) return false;
+  if (!in_range(s.acc_mps2, kMaxAccMps2)) return false;
+  if (s.gyro_radps && !in_range(*s.gyro_radps, kMaxGyroRadps)) return false;
   if (s.q_world_sensor) {
     const double n = s.q_world_sensor->norm();
     if (!std::isfinite(n) || n < 0.9 || n > 1.1) return false;
@@ -70,8 +78,9 @@ void IngestSink::push_imu(const stream::ImuSample& s) {
   if (!valid_sample(s)) {
     if (invalid_.fetch_add(1, std::memory_order_relaxed) == 0) {
       spdlog::warn(
-          "sensor {} (location index {}): refused a sample with a non-finite value, a non-unit "
-          "orientation or an unknown location; further ones are only counted (invalid_sample)",
+          "sensor {} (location index {}): refused a sample with a non-finite or out-of-range value or "
+          "stamp, a non-unit orientation or an unknown location; further ones are only counted "
+          "(invalid_sample)",
           s.sensor_id, static_cast<int>(core::index_of(s.location)));
     }
     return;

@@ -43,10 +43,11 @@ struct IngestCounters {
 //    instead of dropping, which only a replay or a virtual-clock source can afford; release()
 //    ends every wait (shutdown), after which full rings drop again. The room check and the push
 //    happen under one lock, so two producers sharing a ring (the events ring) cannot overfill it.
-//  - An IMU sample with a non-finite acceleration, gyro or orientation, a quaternion far from unit
-//    length, or a location outside the five is refused and counted (Status error `invalid_sample`):
-//    one NaN would pass every calibration check (comparisons with NaN are false) and poison every
-//    pose after it.
+//  - An IMU sample with a non-finite acceleration, gyro or orientation, an acceleration above 1e4 m/s²
+//    or a rotation rate above 1e3 rad/s on any axis, a stamp outside the resampler's range (±2^62 ns),
+//    a quaternion far from unit length, or a location outside the five is refused and counted (Status
+//    error `invalid_sample`): one NaN would pass every calibration check (comparisons with NaN are
+//    false) and poison every pose after it, and two finite values near DBL_MAX interpolate to inf.
 class IngestSink final : public drivers::SampleSink {
  public:
   IngestSink(size_t ring_capacity, bool lossless, size_t camera_capacity = 64, size_t event_capacity = 1024);

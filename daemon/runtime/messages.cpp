@@ -194,10 +194,12 @@ std::string status_summary(const v1::Status& s) {
       s.poses_published(), s.publish_drops(), s.latency().p50_ms(), s.latency().p99_ms(), s.latency().count(),
       s.model_latency().p50_ms(), s.model_latency().p99_ms());
   for (const auto& x : s.sensors()) {
-    out += fmt::format("\n  {:<3} id={} {} {} rate={:.1f}Hz samples={} ring_drops={} seq_gaps={} late={} age={:.0f}ms",
-                       location_text(x.location()), x.sensor_id(), x.driver(),
-                       x.present() ? (x.calibrated() ? "present,calibrated" : "present") : "absent", x.rate_hz(),
-                       x.samples(), x.ring_drops(), x.seq_gaps(), x.late(), x.last_sample_age_ms());
+    out += fmt::format(
+        "\n  {:<3} id={} {} {} rate={:.1f}Hz samples={} ring_drops={} seq_gaps={} reordered={} duplicates={} late={} "
+        "age={:.0f}ms",
+        location_text(x.location()), x.sensor_id(), x.driver(),
+        x.present() ? (x.calibrated() ? "present,calibrated" : "present") : "absent", x.rate_hz(), x.samples(),
+        x.ring_drops(), x.seq_gaps(), x.seq_reordered(), x.seq_duplicates(), x.late(), x.last_sample_age_ms());
   }
   if (s.recording().active()) {
     out += fmt::format("\n  recording {} records={} bytes={}", s.recording().path(), s.recording().records(),

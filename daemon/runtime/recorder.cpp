@@ -60,10 +60,13 @@ void Recorder::run(std::stop_token) {
   // Not stopped by the token: stop() closes the queue, and everything queued is still written.
   bool failed = false;
   auto fail = [&](const std::exception& e) {
-    std::lock_guard lock(error_mu_);
-    if (error_.empty()) error_ = e.what();
-    spdlog::error("recording {}: {}; no further records are written", path_, e.what());
+    {
+      std::lock_guard lock(error_mu_);
+      if (error_.empty()) error_ = e.what();
+    }
+    spdlog::error("recording {}: {}; no further records are written (counted as recording_lost)", path_, e.what());
     failed = true;
+    lost_.fetch_add(writer_->abandon(), std::memory_order_relaxed);
   };
   const auto idle = std::chrono::milliseconds(100);
   while (true) {
@@ -80,7 +83,10 @@ void Recorder::run(std::stop_token) {
       publish_stats();
       continue;
     }
-    if (failed) continue;  // drain, so that a blocked producer is released
+    if (failed) {  // drain, so that a blocked producer is released
+      lost_.fetch_add(1, std::memory_order_relaxed);
+      continue;
+    }
     try {
       std::visit(
           [&](const auto& v) {
@@ -115,6 +121,7 @@ RecorderStats Recorder::stats() const {
   s.bytes = bytes_.load(std::memory_order_relaxed);
   s.queued = queue_.size();
   s.dropped = dropped_.load(std::memory_order_relaxed);
+  s.lost = lost_.load(std::memory_order_relaxed);
   std::lock_guard lock(error_mu_);
   s.error = error_;
   return s;

@@ -20,6 +20,7 @@ struct RecorderStats {
   uint64_t bytes = 0;    // file size so far
   uint64_t queued = 0;   // waiting for the writer thread
   uint64_t dropped = 0;  // refused by a full queue (never in lossless mode)
+  uint64_t lost = 0;     // never written because of the I/O error: the open chunk's and every later record
   std::string error;     // the first I/O error; the writer stops writing after it
 };
 
@@ -56,6 +57,7 @@ class Recorder {
   std::atomic<uint64_t> records_{0};
   std::atomic<uint64_t> bytes_{0};
   std::atomic<uint64_t> dropped_{0};
+  std::atomic<uint64_t> lost_{0};
   mutable std::mutex error_mu_;
   std::string error_;
   std::jthread thread_;

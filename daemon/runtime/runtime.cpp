@@ -33,11 +33,6 @@ constexpr auto kPipelineWait =
 // the sim's stamp noise stays below half a sample period.
 constexpr int64_t kMaxFutureStampNs = core::kNsPerSecond;
 
-// A sequence number this far from the last one, either way, is a counter that restarted (a device
-// reset, a second driver instance) or a damaged field, not lost samples: counted as seq_reset and
-// followed from there. 65536 samples is 11 minutes at 100 Hz, beyond any gap a ring could produce.
-constexpr uint64_t kSeqResetJump = 1u << 16;
-
 std::string loc_code(int i) { return std::string(core::kImuLocationCodes[i]); }
 
 std::string default_recording_name(const std::string& dir) {
@@ -254,6 +249,8 @@ RunResult Runtime::run(std::optional<double> for_s, SignalWaiter* signals) {
   // The orderly stop can take a while (a slow drain, a long linger); a second Ctrl-C ends it at once.
   if (signals) signals->allow_forced_quit();
   shutdown_in_order(reason);
+  std::lock_guard lock(stop_mu_);
+  if (!recording_failure_.empty()) return {1, reason + "; " + recording_failure_};
   return {failed_.load() ? 1 : 0, reason};
 }
 
@@ -408,9 +405,16 @@ void Runtime::close_recording(const std::string& why) {
   r->stop();  // drains, flushes, writes the footer
   const auto st = r->stats();
   event(v1::EVENT_KIND_RECORDING_STOPPED, work_.data_t_ns,
-        fmt::format("{} ({}): {} records, {} bytes{}{}", st.path, why, st.records, st.bytes,
+        fmt::format("{} ({}): {} records, {} bytes{}{}{}", st.path, why, st.records, st.bytes,
                     st.dropped ? fmt::format(", {} DROPPED", st.dropped) : "",
-                    st.error.empty() ? "" : ", error: " + st.error));
+                    st.lost ? fmt::format(", {} LOST", st.lost) : "", st.error.empty() ? "" : ", error: " + st.error));
+  if (!st.error.empty()) {
+    // Capture went on (a full disk must not stop it), but the run did not keep what it was asked to: the
+    // exit status says so.
+    std::lock_guard lock(stop_mu_);
+    if (recording_failure_.empty())
+      recording_failure_ = fmt::format("the recording {} failed ({}); {} records lost", st.path, st.error, st.lost);
+  }
 }
 
 std::string Runtime::apply(Command& c) {
@@ -489,7 +493,12 @@ void Runtime::poll_frames() {
   // Deterministic runs follow the data clock only (no wall-clock silence fallback), so the
   // frames are a function of the samples' order (resampler.h); the newest host time is a no-op
   // "now" for poll(): frames it would release are already released by their data deadline.
-  resampler_.poll(lossless_ ? work_.data_t_ns : core::now_ns(), frames_);
+  // Stamps that are not this machine's clock now (a replay, a sim at another speed) are not compared
+  // with it: that would release every frame up to today at once and make each recorded sample late.
+  // Their silence is measured from the newest sample on: its stamp plus the wall time since it came.
+  int64_t now_ns = work_.data_t_ns;
+  if (!lossless_) now_ns = live_clock_ ? core::now_ns() : work_.data_t_ns + (core::now_ns() - data_advanced_wall_ns_);
+  resampler_.poll(now_ns, frames_);
   for (const auto& f : frames_) process_frame(f);
 }
 
@@ -564,23 +573,35 @@ void Runtime::handle_batch(std::vector<IngestItem>& batch, bool last) {
         continue;
       }
       auto& sb = work_.sensors[i];
-      if (last_seq_[i] && (s->seq > *last_seq_[i] + kSeqResetJump || s->seq + kSeqResetJump < *last_seq_[i])) {
-        if (work_.seq_resets++ == 0) {
-          spdlog::warn(
-              "{}: sequence number jumped from {} to {}: taken as a counter reset (seq_reset), not as "
-              "lost samples; further ones are only counted",
-              loc_code(i), *last_seq_[i], s->seq);
-        }
-        last_seq_[i] = s->seq;
-      } else if (last_seq_[i] && s->seq > *last_seq_[i] + 1) {
-        sb.seq_gaps += s->seq - *last_seq_[i] - 1;
+      auto& seq = seq_[i];
+      const uint64_t newest_seq = seq.newest();
+      const bool fresh = seq.accept(s->seq);
+      sb.seq_gaps = seq.counts().gaps;
+      sb.seq_reordered = seq.counts().reordered;
+      sb.seq_duplicates = seq.counts().duplicates;
+      if (seq.reset_seen_last() && work_.seq_resets++ == 0) {
+        spdlog::warn(
+            "{}: sequence number jumped from {} to {}: taken as a counter reset (seq_reset), not as "
+            "lost samples; further ones are only counted",
+            loc_code(i), newest_seq, s->seq);
       }
-      if (!last_seq_[i] || s->seq > *last_seq_[i]) last_seq_[i] = s->seq;
+      if (!fresh) {
+        if (work_.seq_duplicates++ == 0) {
+          spdlog::warn(
+              "{}: refused a second sample numbered {} (a retransmission?); further ones are only counted "
+              "(seq_duplicate)",
+              loc_code(i), s->seq);
+        }
+        continue;
+      }
       sb.seen = true;
       sb.sensor_id = s->sensor_id;
       ++sb.samples;
       sb.last_host_t_ns = std::max(sb.last_host_t_ns, s->host_t_ns);
-      work_.data_t_ns = std::max(work_.data_t_ns, s->host_t_ns);
+      if (s->host_t_ns > work_.data_t_ns) {
+        work_.data_t_ns = s->host_t_ns;
+        data_advanced_wall_ns_ = core::now_ns();
+      }
       resampler_.add(*s);
       record(*s);
     } else if (auto* f = std::get_if<stream::CameraFrame>(&item.value)) {
@@ -616,10 +637,12 @@ void Runtime::update_board() {
   work_.frames_skipped = rs.frames_skipped;
   work_.frames_on_silence = rs.frames_on_silence;
   work_.frames_discarded = tokenizer_.stats().frames_discarded;
-  work_.late = 0;
+  work_.late = work_.resampler_duplicates = work_.resampler_overflow = 0;
   for (int i = 0; i < core::kNumImuLocations; ++i) {
     auto& sb = work_.sensors[i];
     sb.late = rs.sensors[i].late;
+    work_.resampler_duplicates += rs.sensors[i].duplicates;
+    work_.resampler_overflow += rs.sensors[i].overflow;
     sb.present = last_present_ & (1u << i);
     sb.calibrated = calibrator_.calibration().calibrated_for(static_cast<core::ImuLocation>(i), sb.sensor_id);
     work_.late += sb.late;
@@ -775,6 +798,8 @@ v1::Status Runtime::build_status(bool close_period) {
     s->set_samples(sb.samples);
     s->set_ring_drops(ing.imu[i].dropped);
     s->set_seq_gaps(sb.seq_gaps);
+    s->set_seq_reordered(sb.seq_reordered);
+    s->set_seq_duplicates(sb.seq_duplicates);
     s->set_late(sb.late);
     // A sample stamped after age_ref was read (another thread) is 0 ms old, not negative: -1 means "none yet".
     s->set_last_sample_age_ms(
@@ -799,6 +824,7 @@ v1::Status Runtime::build_status(bool close_period) {
       rec->set_records(rs.records);
       rec->set_started_t_ns(rs.started_t_ns);
       add_error(st, "recording_drop", rs.dropped);
+      add_error(st, "recording_lost", rs.lost);
       add_error(st, "recording_error", rs.error.empty() ? 0 : 1);
     }
   }
@@ -825,6 +851,9 @@ v1::Status Runtime::build_status(bool close_period) {
   add_error(st, "invalid_sample", ing.invalid);
   add_error(st, "future_sample", b.future_samples);
   add_error(st, "seq_reset", b.seq_resets);
+  add_error(st, "seq_duplicate", b.seq_duplicates);
+  add_error(st, "resampler_duplicate", b.resampler_duplicates);
+  add_error(st, "resampler_overflow", b.resampler_overflow);
   uint64_t drv_drops = 0, drv_parse = 0;
   for (const auto& s : imu_sources_) {
     const auto d = s->stats();

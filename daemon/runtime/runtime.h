@@ -28,6 +28,7 @@
 #include "pipeline/stream/estimator.h"
 #include "pipeline/stream/resampler.h"
 #include "pipeline/stream/ring_buffer.h"
+#include "pipeline/stream/seq_tracker.h"
 #include "pipeline/stream/tokenizer.h"
 #include "proto/ego4o.pb.h"
 
@@ -101,6 +102,8 @@ class Runtime final : private ControlHandler {
     bool calibrated = false;
     uint64_t samples = 0;
     uint64_t seq_gaps = 0;
+    uint64_t seq_reordered = 0;
+    uint64_t seq_duplicates = 0;
     uint64_t late = 0;
     int64_t last_host_t_ns = 0;
   };
@@ -116,7 +119,10 @@ class Runtime final : private ControlHandler {
     uint64_t frames = 0, steps = 0, frames_skipped = 0, frames_on_silence = 0, frames_discarded = 0, late = 0;
     uint64_t driver_errors = 0, end_of_streams = 0;
     uint64_t future_samples = 0;        // live stamps too far ahead of the host clock: refused (runtime.cpp)
-    uint64_t seq_resets = 0;            // sequence numbers that jumped by more than kSeqResetJump (runtime.cpp)
+    uint64_t seq_resets = 0;            // sequence numbers that jumped by more than SeqTracker::kResetJump
+    uint64_t seq_duplicates = 0;        // samples numbered like one already seen: refused
+    uint64_t resampler_duplicates = 0;  // same stamp and number as a buffered sample (older than the seq window)
+    uint64_t resampler_overflow = 0;    // dropped to keep stream.resampler's per-sensor buffer bound
     uint64_t recorded_bad_records = 0;  // replayed text records that could not be applied
   };
 
@@ -178,8 +184,9 @@ class Runtime final : private ControlHandler {
   core::ImuMask last_present_ = 0;
   uint32_t world_epoch_ = 0;  // calibrations so far (TokenStep::world_epoch)
   std::array<std::optional<uint32_t>, core::kNumImuLocations> swap_reported_{};  // last uncalibrated id announced
-  std::array<std::optional<uint64_t>, core::kNumImuLocations> last_seq_{};
+  std::array<stream::SeqTracker, core::kNumImuLocations> seq_{};
   Board work_;                          // the pipeline's own copy, published to board_
+  int64_t data_advanced_wall_ns_ = 0;   // steady clock when work_.data_t_ns last moved (poll_frames)
   std::shared_ptr<Recorder> recorder_;  // swapped under recorder_mu_ (status reads it)
   stream::BoundedQueue<stream::TokenStep> inference_queue_;
   stream::BoundedQueue<std::shared_ptr<Command>> commands_;
@@ -201,6 +208,7 @@ class Runtime final : private ControlHandler {
   std::mutex stop_mu_;
   std::condition_variable stop_cv_;
   std::string stop_reason_;
+  std::string recording_failure_;  // the first recording that hit an I/O error (the exit status is then 1)
   bool stop_requested_ = false;
 
   std::jthread pipeline_thread_;

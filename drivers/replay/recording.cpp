@@ -227,6 +227,14 @@ void RecordingWriter::close() {
   if (std::fclose(f) != 0) throw RecordingError(path_ + ": close failed: " + errno_text());
 }
 
+uint64_t RecordingWriter::abandon() {
+  const uint64_t lost = payload_records_;
+  payload_.clear();
+  payload_records_ = 0;
+  file_.reset();
+  return lost;
+}
+
 // ---------------------------------------------------------------- reader
 
 RecordingReader::RecordingReader(const std::string& path, ReaderOptions opt) : path_(path), opt_(opt) {

@@ -85,6 +85,10 @@ class RecordingWriter {
   void maybe_flush();
   void flush();  // closes the open chunk (if any record is in it) and flushes it to the file
   void close();  // flush, then the footer chunk that marks a clean end; idempotent
+  // After an I/O error: closes the file without writing anything more and returns how many records
+  // were accepted but never written (the open chunk's). The file keeps the chunks written before the
+  // error, and no later retry (close() from the destructor) can append a chunk after a torn one.
+  uint64_t abandon();
 
   const WriterStats& stats() const { return stats_; }
   const std::string& path() const { return path_; }

@@ -108,7 +108,8 @@ void ReplaySource::run(std::stop_token stop, SampleSink& sink) {
         break;
       }
     }
-    if (!play_pass(stop, sink, pacer, *reader)) return;
+    PassCounts counts;
+    if (!play_pass(stop, sink, pacer, *reader, counts)) return;
     const replay::ReadReport rep = reader->report();
     {
       std::lock_guard lock(report_mutex_);
@@ -130,13 +131,25 @@ void ReplaySource::run(std::stop_token stop, SampleSink& sink) {
       sink.push_event(ev);
     }
     if (!cfg_.loop || rep.records == 0) break;
+    if (counts.delivered == 0) {
+      // Nothing paces a pass without samples: looping it would replay its text records as fast as the
+      // file can be read, for ever.
+      const std::string what = cfg_.path + ": not looped: a pass delivered no IMU sample or camera frame (" +
+                               (counts.in_file == 0 ? std::string("the recording holds none")
+                                                    : "the imu, camera and locations options leave none") +
+                               ")";
+      spdlog::warn("replay: {}", what);
+      sink.push_event(DriverEvent{DriverEventType::kError, name(), {}, {}, 0, last_t_ns_, 0, "replay", what});
+      break;
+    }
   }
   DriverEvent ev{DriverEventType::kEndOfStream, name(), {}, {}, 0, last_t_ns_, 0, "", cfg_.path};
   sink.push_event(ev);
   finished_.store(true, std::memory_order_release);
 }
 
-bool ReplaySource::play_pass(std::stop_token stop, SampleSink& sink, Pacer& pacer, replay::RecordingReader& reader) {
+bool ReplaySource::play_pass(std::stop_token stop, SampleSink& sink, Pacer& pacer, replay::RecordingReader& reader,
+                             PassCounts& counts) {
   int64_t t_min = std::numeric_limits<int64_t>::max();
   int64_t t_max = std::numeric_limits<int64_t>::min();
   uint64_t imu_count = 0;
@@ -161,6 +174,7 @@ bool ReplaySource::play_pass(std::stop_token stop, SampleSink& sink, Pacer& pace
       note(s->host_t_ns);
       seq_max = std::max(seq_max, s->seq);
       ++imu_count;
+      ++counts.in_file;
       if (!cfg_.imu || !(cfg_.locations & (1u << core::index_of(s->location)))) continue;
       s->host_t_ns += t_shift_ns_;
       s->device_t_ns += t_shift_ns_;
@@ -169,10 +183,12 @@ bool ReplaySource::play_pass(std::stop_token stop, SampleSink& sink, Pacer& pace
       if (!pacer.wait(s->host_t_ns, stop)) return false;
       last_t_ns_ = s->host_t_ns;
       sink.push_imu(*s);
+      ++counts.delivered;
       stats_.samples.fetch_add(1, std::memory_order_relaxed);
     } else if (auto* f = std::get_if<stream::CameraFrame>(&*rec)) {
       note(f->host_t_ns);
       seq_max = std::max(seq_max, f->seq);
+      ++counts.in_file;
       if (!cfg_.camera) continue;
       f->host_t_ns += t_shift_ns_;
       f->device_t_ns += t_shift_ns_;
@@ -180,6 +196,7 @@ bool ReplaySource::play_pass(std::stop_token stop, SampleSink& sink, Pacer& pace
       if (!pacer.wait(f->host_t_ns, stop)) return false;
       last_t_ns_ = f->host_t_ns;
       sink.push_frame(*f);
+      ++counts.delivered;
       stats_.samples.fetch_add(1, std::memory_order_relaxed);
     } else if (auto* t = std::get_if<replay::TextRecord>(&*rec)) {
       if (!cfg_.text) continue;

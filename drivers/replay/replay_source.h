@@ -57,8 +57,13 @@ class ReplaySource final : public ImuSource {
 
  private:
   void run(std::stop_token stop, SampleSink& sink);
+  struct PassCounts {
+    uint64_t in_file = 0;    // IMU samples and camera frames read
+    uint64_t delivered = 0;  // of those, pushed to the sink (the imu, camera and locations options pass them)
+  };
   // One pass over the file; false when stopped.
-  bool play_pass(std::stop_token stop, SampleSink& sink, Pacer& pacer, replay::RecordingReader& reader);
+  bool play_pass(std::stop_token stop, SampleSink& sink, Pacer& pacer, replay::RecordingReader& reader,
+                 PassCounts& counts);
 
   ReplayConfig cfg_;
   std::unique_ptr<replay::RecordingReader> first_reader_;  // opened by the constructor, used by pass 0

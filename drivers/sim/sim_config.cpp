@@ -10,6 +10,8 @@ namespace ego4o::drivers::sim {
 
 namespace {
 
+constexpr int kMaxPoolMiB = 1024;  // 64 buffers of 1080p RGB are 380 MiB
+
 core::ImuLocation read_location(core::ConfigReader& r, const std::string& key) {
   std::string code;
   r.require(key, code);
@@ -47,7 +49,8 @@ void SimConfig::validate() const {
   if (seen.size() != locations.size()) bad("locations", "must not repeat a location");
   if (!(rate_hz >= 1.0 && rate_hz <= 2000.0)) bad("rate_hz", "must be in [1, 2000]");
   if (motion.empty()) bad("motion", "must be builtin:<name> or a mocap file path");
-  if (motion_fps < 0) bad("motion_fps", "must be >= 0");
+  if (!(motion_fps == 0 || (motion_fps >= 1 && motion_fps <= 1000)))
+    bad("motion_fps", "must be 0 (the file's own rate) or in [1, 1000]");
   if (!(timestamp_jitter_ms >= 0)) bad("timestamp_jitter_ms", "must be >= 0");
   if (!(speed >= 0) || !std::isfinite(speed)) bad("speed", "must be >= 0 (0 = as fast as possible)");
   if (!(duration_s >= 0 && duration_s <= 1e7)) bad("duration_s", "must be in [0, 1e7] (0 = forever / one pass)");
@@ -162,6 +165,14 @@ void SimCameraConfig::validate() const {
   if (format != stream::PixelFormat::kGray8 && format != stream::PixelFormat::kRgb8)
     bad("format", "must be gray8 or rgb8");
   if (pool_buffers < 1 || pool_buffers > 256) bad("pool_buffers", "must be in [1, 256]");
+  // The pool is allocated and filled up front: each key in range can still multiply to tens of GB.
+  const double pool_mib =
+      double(width) * height * (format == stream::PixelFormat::kRgb8 ? 3 : 1) * pool_buffers / double(1 << 20);
+  if (pool_mib > kMaxPoolMiB) {
+    bad("pool_buffers", "times width x height x bytes per pixel is " + std::to_string(std::lround(pool_mib)) +
+                            " MiB of frame buffers, more than the " + std::to_string(kMaxPoolMiB) +
+                            " MiB a simulated camera may hold");
+  }
   if (!(speed >= 0) || !std::isfinite(speed)) bad("speed", "must be >= 0 (0 = as fast as possible)");
   if (!(duration_s >= 0 && duration_s <= 1e7)) bad("duration_s", "must be in [0, 1e7] (0 = forever)");
 }

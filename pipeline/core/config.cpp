@@ -20,33 +20,57 @@ ConfigReader::ConfigReader(YAML::Node node, std::string file, std::string path)
 
 namespace {
 
-// yaml-cpp keeps both entries of a key given twice and node[key] finds the first, so a later edit of the
-// same key would be ignored without a word. Refused instead, at the second one's line.
-void refuse_duplicate_keys(const YAML::Node& n, const std::string& file, const std::string& path) {
-  if (n.IsMap()) {
-    std::map<std::string, int> first_line;
-    for (const auto& kv : n) {
-      const std::string key = kv.first.IsScalar() ? kv.first.Scalar() : std::string();
-      const std::string full = path.empty() ? key : path + "." + key;
-      if (kv.first.IsScalar()) {
-        const int line = kv.first.Mark().line + 1;
-        const auto [it, fresh] = first_line.emplace(key, line);
-        if (!fresh)
-          throw ConfigError(file, line, full, "is given twice (first at line " + std::to_string(it->second) + ")");
-      }
-      refuse_duplicate_keys(kv.second, file, full);
+// Aliases make the parsed tree a graph: `a: &x {b: *x}` contains itself, and a few lines of aliases
+// that repeat each other expand to billions of values. Every config here is a few levels deep and a
+// few hundred values large, so a walk past these bounds is refused rather than followed.
+constexpr int kMaxConfigDepth = 32;
+constexpr size_t kMaxConfigValues = 100000;
+
+struct TreeCheck {
+  const std::string& file;
+  size_t values = 0;
+
+  // yaml-cpp keeps both entries of a key given twice and node[key] finds the first, so a later edit of the
+  // same key would be ignored without a word. Refused instead, at the second one's line.
+  void walk(const YAML::Node& n, const std::string& path, int depth) {
+    const std::string where = path.empty() ? "<root>" : path;
+    if (depth > kMaxConfigDepth) {
+      throw ConfigError(
+          file, n.Mark().line + 1, where,
+          "nests deeper than " + std::to_string(kMaxConfigDepth) + " levels (an alias that refers to itself?)");
     }
-  } else if (n.IsSequence()) {
-    for (size_t i = 0; i < n.size(); ++i) refuse_duplicate_keys(n[i], file, path + "[" + std::to_string(i) + "]");
+    if (++values > kMaxConfigValues) {
+      throw ConfigError(file, n.Mark().line + 1, where,
+                        "makes the file expand to more than " + std::to_string(kMaxConfigValues) +
+                            " values (aliases that repeat each other?)");
+    }
+    if (n.IsMap()) {
+      std::map<std::string, int> first_line;
+      for (const auto& kv : n) {
+        const std::string key = kv.first.IsScalar() ? kv.first.Scalar() : std::string();
+        const std::string full = path.empty() ? key : path + "." + key;
+        if (kv.first.IsScalar()) {
+          const int line = kv.first.Mark().line + 1;
+          const auto [it, fresh] = first_line.emplace(key, line);
+          if (!fresh)
+            throw ConfigError(file, line, full, "is given twice (first at line " + std::to_string(it->second) + ")");
+        }
+        walk(kv.second, full, depth + 1);
+      }
+    } else if (n.IsSequence()) {
+      for (size_t i = 0; i < n.size(); ++i) walk(n[i], path + "[" + std::to_string(i) + "]", depth + 1);
+    }
   }
-}
+};
+
+void check_tree(const YAML::Node& root, const std::string& file) { TreeCheck{file}.walk(root, "", 0); }
 
 }  // namespace
 
 ConfigReader ConfigReader::load_file(const std::string& file) {
   try {
     YAML::Node root = YAML::LoadFile(file);
-    refuse_duplicate_keys(root, file, "");
+    check_tree(root, file);
     return ConfigReader(root, file);
   } catch (const YAML::BadFile&) {
     throw ConfigError(file, 0, "<root>", "cannot be read: file missing or unreadable");
@@ -58,7 +82,7 @@ ConfigReader ConfigReader::load_file(const std::string& file) {
 ConfigReader ConfigReader::from_string(const std::string& text, const std::string& name) {
   try {
     YAML::Node root = YAML::Load(text);
-    refuse_duplicate_keys(root, name, "");
+    check_tree(root, name);
     return ConfigReader(root, name);
   } catch (const YAML::ParserException& e) {
     throw ConfigError(name, e.mark.line + 1, "<root>", "is not valid YAML: " + e.msg);

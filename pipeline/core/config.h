@@ -3,10 +3,12 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <cmath>
 #include <functional>
 #include <set>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 namespace ego4o::core {
@@ -63,6 +65,13 @@ class ConfigReader {
   std::set<std::string> read_;
 };
 
+namespace detail {
+template <typename T>
+struct is_float_vector : std::false_type {};
+template <typename F>
+struct is_float_vector<std::vector<F>> : std::is_floating_point<F> {};
+}  // namespace detail
+
 template <typename T>
 void ConfigReader::get(const std::string& key, T& out) {
   read_.insert(key);
@@ -71,6 +80,15 @@ void ConfigReader::get(const std::string& key, T& out) {
     out = node_[key].as<T>();
   } catch (const YAML::Exception& e) {
     fail(key, "has the wrong type (" + std::string(e.what()) + ")");
+  }
+  // YAML spells infinity and NaN as .inf and .nan; no setting means either, and one would pass a
+  // "> 0" range check and fail much later without naming this key.
+  if constexpr (std::is_floating_point_v<T>) {
+    if (!std::isfinite(out)) fail(key, "must be a finite number");
+  } else if constexpr (detail::is_float_vector<T>::value) {
+    for (const auto v : out) {
+      if (!std::isfinite(v)) fail(key, "must hold finite numbers only");
+    }
   }
 }
 

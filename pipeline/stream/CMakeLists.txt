@@ -3,6 +3,7 @@ find_package(Threads REQUIRED)
 add_library(ego4o_stream STATIC
   frame_pool.cpp
   resampler.cpp
+  seq_tracker.cpp
   stillness.cpp
   calibration.cpp
   tokenizer.cpp

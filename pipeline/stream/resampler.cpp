@@ -75,9 +75,13 @@ int64_t Resampler::frame_index_at_or_after(int64_t t_ns) const {
 void Resampler::add(const ImuSample& s) {
   const int loc = core::index_of(s.location);
   if (loc < 0 || loc >= core::kNumImuLocations) return;  // drivers validate; never index out of range
+  auto& st = stats_.sensors[loc];
+  if (!time_in_range(s.host_t_ns)) {
+    ++st.invalid;
+    return;
+  }
   advance();  // frames the data already decides are fixed before this sample can touch them
   auto& b = buf_[loc];
-  auto& st = stats_.sensors[loc];
   // Sorted insert: nearly always an append; reordered samples go to their place.
   auto it =
       std::upper_bound(b.begin(), b.end(), s.host_t_ns, [](int64_t t, const ImuSample& x) { return t < x.host_t_ns; });
@@ -236,7 +240,9 @@ size_t Resampler::poll(int64_t now_ns, std::vector<ResampledFrame>& out) {
 size_t Resampler::flush(std::vector<ResampledFrame>& out) {
   advance();
   if (next_k_ && newest_t_ns_) {
-    while (frame_time_ns(*next_k_) <= *newest_t_ns_) emit(*next_k_, Why::kFlush);
+    const int64_t last_k = frame_index_at_or_after(*newest_t_ns_ + 1) - 1;  // newest frame at or before it
+    skip_backlog(last_k);
+    while (*next_k_ <= last_k) emit(*next_k_, Why::kFlush);
   }
   const size_t n = ready_.size();
   for (auto& f : ready_) out.push_back(std::move(f));

@@ -49,6 +49,7 @@ struct SensorResampleStats {
   uint64_t late = 0;        // older than a frame already emitted (kept only as history)
   uint64_t duplicates = 0;  // same host time and seq as a buffered sample: dropped
   uint64_t overflow = 0;    // dropped to keep max_samples_per_sensor
+  uint64_t invalid = 0;     // stamped outside time_in_range(): dropped
   uint64_t present_frames = 0;
   uint64_t held_frames = 0;    // present, but the value was held rather than interpolated
   uint64_t absent_frames = 0;  // emitted frames where the sensor was absent or stale
@@ -88,13 +89,19 @@ class Resampler {
  public:
   explicit Resampler(ResamplerConfig cfg = {});
 
+  // Samples stamped outside ±2^62 ns (146 years) are dropped and counted (SensorResampleStats::invalid):
+  // the grid arithmetic needs the headroom, and no clock this runs on is near it.
+  static constexpr int64_t kMaxAbsTimeNs = int64_t{1} << 62;
+  static bool time_in_range(int64_t t_ns) { return t_ns >= -kMaxAbsTimeNs && t_ns <= kMaxAbsTimeNs; }
+
   void add(const ImuSample& s);
 
   // Appends every frame decided so far (and those the silence fallback releases at `now_ns`, host
   // clock) to `out`; returns how many.
   size_t poll(int64_t now_ns, std::vector<ResampledFrame>& out);
 
-  // End of stream: emits every frame up to the newest sample, as if their deadlines had passed.
+  // End of stream: emits every frame up to the newest sample, as if their deadlines had passed
+  // (at most max_backlog_frames of them: older ones are skipped and counted, as on a jump ahead).
   size_t flush(std::vector<ResampledFrame>& out);
 
   void reset();  // forget all samples and the frame position (stats kept)
