@@ -519,22 +519,32 @@ TEST_CASE("a sample stamped far in the future is refused and counted, and the po
   CHECK(test::error_count(statuses.back(), "late_samples") == 0);
 }
 
-TEST_CASE("a sequence number that jumps by billions is counted as one counter reset, not as lost samples",
-          "[daemon][integration]") {
+namespace {
+
+// Runs a daemon on one ScriptedSource to its end; the status messages a subscriber got (at least one).
+std::vector<v1::Status> scripted_statuses(const std::string& name, ScriptedSource::Edit edit) {
   zmq::context_t ctx(1);
   auto opt = DaemonThread::options(
       test::daemon_yaml("  status_period_s: 0.5\n  wait_for_subscribers: 1\n  wait_timeout_s: 5\n", ""));
-  // From sample 50 on the counter restarts near 2^62 (a device reset, or a damaged field); sample 100 is lost.
-  opt.extra_sources.push_back(std::make_unique<ScriptedSource>("seq-reset", [](int k, stream::ImuSample& s) {
-    if (k >= 50) s.seq = (uint64_t{1} << 62) + static_cast<uint64_t>(k) + (k > 100 ? 1 : 0);
-  }));
+  opt.extra_sources.push_back(std::make_unique<ScriptedSource>(name, std::move(edit)));
   DaemonThread d(std::move(opt));
   Subscriber sub(ctx, d.pub());
   REQUIRE(d.wait_done(15.0));
   std::this_thread::sleep_for(std::chrono::milliseconds(100));
   sub.stop();
-  const auto statuses = sub.decoded<v1::Status>("status");
+  auto statuses = sub.decoded<v1::Status>("status");
   REQUIRE_FALSE(statuses.empty());
+  return statuses;
+}
+
+}  // namespace
+
+TEST_CASE("a sequence number that jumps by billions is counted as one counter reset, not as lost samples",
+          "[daemon][integration]") {
+  // From sample 50 on the counter restarts near 2^62 (a device reset, or a damaged field); sample 100 is lost.
+  const auto statuses = scripted_statuses("seq-reset", [](int k, stream::ImuSample& s) {
+    if (k >= 50) s.seq = (uint64_t{1} << 62) + static_cast<uint64_t>(k) + (k > 100 ? 1 : 0);
+  });
   CHECK(test::error_count(statuses.back(), "seq_reset") == 1);
   REQUIRE(statuses.back().sensors_size() > 0);
   uint64_t gaps = 0;
@@ -544,22 +554,12 @@ TEST_CASE("a sequence number that jumps by billions is counted as one counter re
 
 TEST_CASE("a swapped pair is reordering, not loss, and a repeated sequence number is refused, all counted",
           "[daemon][integration]") {
-  zmq::context_t ctx(1);
-  auto opt = DaemonThread::options(
-      test::daemon_yaml("  status_period_s: 0.5\n  wait_for_subscribers: 1\n  wait_timeout_s: 5\n", ""));
   // Samples 20 and 21 come swapped (21, 20); sample 60 repeats 59's number (a retransmission), so 60 is lost.
-  opt.extra_sources.push_back(std::make_unique<ScriptedSource>("seq-order", [](int k, stream::ImuSample& s) {
+  const auto statuses = scripted_statuses("seq-order", [](int k, stream::ImuSample& s) {
     if (k == 20) s.seq = 21;
     if (k == 21) s.seq = 20;
     if (k == 60) s.seq = 59;
-  }));
-  DaemonThread d(std::move(opt));
-  Subscriber sub(ctx, d.pub());
-  REQUIRE(d.wait_done(15.0));
-  std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  sub.stop();
-  const auto statuses = sub.decoded<v1::Status>("status");
-  REQUIRE_FALSE(statuses.empty());
+  });
   const auto& last = statuses.back();
   CHECK(test::error_count(last, "seq_duplicate") == 1);
   CHECK(test::error_count(last, "seq_reset") == 0);

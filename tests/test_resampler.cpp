@@ -83,6 +83,19 @@ std::vector<ResampledFrame> run_live(Resampler& r, const std::vector<Arrival>& a
   return out;
 }
 
+// Adds n samples of one sensor at 0, period, 2 period, ... (seq 0, 1, ...); returns the last one.
+ImuSample add_steady(Resampler& r, ImuLocation loc, int n, int64_t period_ns) {
+  ImuSample s;
+  s.location = loc;
+  s.q_world_sensor = Quat::Identity();
+  for (int i = 0; i < n; ++i) {
+    s.host_t_ns = i * period_ns;
+    s.seq = static_cast<uint64_t>(i);
+    r.add(s);
+  }
+  return s;
+}
+
 }  // namespace
 
 TEST_CASE("frame grid times are exact k / rate", "[resampler]") {
@@ -304,14 +317,7 @@ TEST_CASE("late, duplicate and backlog samples are counted", "[resampler]") {
   cfg.max_backlog_frames = 10;
   Resampler r(cfg);
   std::vector<ResampledFrame> out;
-  ImuSample s;
-  s.location = ImuLocation::RP;
-  s.q_world_sensor = Quat::Identity();
-  for (int i = 0; i < 60; ++i) {
-    s.host_t_ns = i * 16'666'667LL;
-    s.seq = i;
-    r.add(s);
-  }
+  ImuSample s = add_steady(r, ImuLocation::RP, 60, 16'666'667LL);
   r.add(s);  // the same sample again
   CHECK(r.stats().sensors[4].duplicates == 1);
   r.poll(s.host_t_ns, out);
@@ -335,14 +341,7 @@ TEST_CASE("a stamp beyond the grid's range is dropped and counted, and a flush a
   cfg.max_backlog_frames = 10;
   Resampler r(cfg);
   std::vector<ResampledFrame> out;
-  ImuSample s;
-  s.location = ImuLocation::H;
-  s.q_world_sensor = Quat::Identity();
-  for (int i = 0; i < 20; ++i) {
-    s.host_t_ns = i * 10'000'000LL;
-    s.seq = i;
-    r.add(s);
-  }
+  ImuSample s = add_steady(r, ImuLocation::H, 20, 10'000'000LL);
   // A replayed file whose last stamp is INT64_MAX: every frame up to it would be one allocation more.
   s.host_t_ns = std::numeric_limits<int64_t>::max();
   s.seq = 20;
