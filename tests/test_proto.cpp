@@ -229,6 +229,8 @@ TEST_CASE("field numbers and enum values of ego4o.v1 are frozen", "[proto]") {
       {"SensorStatus.seq_gaps", 9},
       {"SensorStatus.late", 10},
       {"SensorStatus.last_sample_age_ms", 11},
+      {"SensorStatus.seq_reordered", 12},
+      {"SensorStatus.seq_duplicates", 13},
       {"LatencyStats.p50_ms", 1},
       {"LatencyStats.p90_ms", 2},
       {"LatencyStats.p99_ms", 3},

@@ -9,9 +9,12 @@ using ego4o::stream::SeqTracker;
 
 namespace {
 
+using Arrival = SeqTracker::Arrival;
+
+// True for each sample passed on (new or a reset), false for each refused.
 std::vector<bool> feed(SeqTracker& t, const std::vector<uint64_t>& seqs) {
   std::vector<bool> accepted;
-  for (const auto s : seqs) accepted.push_back(t.accept(s));
+  for (const auto s : seqs) accepted.push_back(t.accept(s) != Arrival::kDuplicate);
   return accepted;
 }
 
@@ -44,22 +47,21 @@ TEST_CASE("numbers before the first one are reordering without a gap to undo", "
   feed(t, {10, 9, 8, 11});
   CHECK(t.counts().gaps == 0);
   CHECK(t.counts().reordered == 2);
-  CHECK_FALSE(t.accept(9));
+  CHECK(t.accept(9) == Arrival::kDuplicate);
   CHECK(t.counts().duplicates == 1);
 }
 
 TEST_CASE("a counter restart is one reset, followed from there", "[seq]") {
   SeqTracker t;
   feed(t, {1'000'000, 1'000'001});
-  CHECK(t.accept(5));
-  CHECK(t.reset_seen_last());
+  CHECK(t.accept(5) == Arrival::kReset);
   CHECK(t.counts().resets == 1);
   CHECK(t.counts().gaps == 0);
-  feed(t, {6, 8});
-  CHECK_FALSE(t.reset_seen_last());
+  CHECK(t.accept(6) == Arrival::kNew);
+  CHECK(t.accept(8) == Arrival::kNew);
   CHECK(t.counts().gaps == 1);
   // A jump ahead beyond kResetJump is a reset too, not 65536 lost samples.
-  CHECK(t.accept(8 + SeqTracker::kResetJump + 1));
+  CHECK(t.accept(8 + SeqTracker::kResetJump + 1) == Arrival::kReset);
   CHECK(t.counts().resets == 2);
   CHECK(t.counts().gaps == 1);
 }
@@ -69,12 +71,12 @@ TEST_CASE("beyond the 64-number window a late sample is accepted and its gap can
   feed(t, {0, 2});  // 1 is missing
   for (uint64_t s = 3; s < 3 + SeqTracker::kWindow; ++s) t.accept(s);
   CHECK(t.counts().gaps == 1);
-  CHECK(t.accept(1));  // 65 behind the newest
+  CHECK(t.accept(1) == Arrival::kNew);  // 65 behind the newest
   CHECK(t.counts().reordered == 1);
   CHECK(t.counts().gaps == 1);
   // A jump of more than the window forgets it: every number in between is a gap until it comes.
   t.accept(t.newest() + 100);
   CHECK(t.counts().gaps == 1 + 99);
-  CHECK(t.accept(t.newest() - 1));
+  CHECK(t.accept(t.newest() - 1) == Arrival::kNew);
   CHECK(t.counts().gaps == 1 + 98);
 }

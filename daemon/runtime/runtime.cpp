@@ -575,17 +575,15 @@ void Runtime::handle_batch(std::vector<IngestItem>& batch, bool last) {
       auto& sb = work_.sensors[i];
       auto& seq = seq_[i];
       const uint64_t newest_seq = seq.newest();
-      const bool fresh = seq.accept(s->seq);
-      sb.seq_gaps = seq.counts().gaps;
-      sb.seq_reordered = seq.counts().reordered;
-      sb.seq_duplicates = seq.counts().duplicates;
-      if (seq.reset_seen_last() && work_.seq_resets++ == 0) {
+      const auto arrival = seq.accept(s->seq);
+      sb.seq = seq.counts();
+      if (arrival == stream::SeqTracker::Arrival::kReset && work_.seq_resets++ == 0) {
         spdlog::warn(
             "{}: sequence number jumped from {} to {}: taken as a counter reset (seq_reset), not as "
             "lost samples; further ones are only counted",
             loc_code(i), newest_seq, s->seq);
       }
-      if (!fresh) {
+      if (arrival == stream::SeqTracker::Arrival::kDuplicate) {
         if (work_.seq_duplicates++ == 0) {
           spdlog::warn(
               "{}: refused a second sample numbered {} (a retransmission?); further ones are only counted "
@@ -797,9 +795,9 @@ v1::Status Runtime::build_status(bool close_period) {
     s->set_rate_hz(rates[i]);
     s->set_samples(sb.samples);
     s->set_ring_drops(ing.imu[i].dropped);
-    s->set_seq_gaps(sb.seq_gaps);
-    s->set_seq_reordered(sb.seq_reordered);
-    s->set_seq_duplicates(sb.seq_duplicates);
+    s->set_seq_gaps(sb.seq.gaps);
+    s->set_seq_reordered(sb.seq.reordered);
+    s->set_seq_duplicates(sb.seq.duplicates);
     s->set_late(sb.late);
     // A sample stamped after age_ref was read (another thread) is 0 ms old, not negative: -1 means "none yet".
     s->set_last_sample_age_ms(

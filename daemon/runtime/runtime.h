@@ -101,9 +101,7 @@ class Runtime final : private ControlHandler {
     bool present = false;
     bool calibrated = false;
     uint64_t samples = 0;
-    uint64_t seq_gaps = 0;
-    uint64_t seq_reordered = 0;
-    uint64_t seq_duplicates = 0;
+    stream::SeqCounts seq;  // this sensor's SeqTracker: gaps, reordered, duplicates, resets
     uint64_t late = 0;
     int64_t last_host_t_ns = 0;
   };

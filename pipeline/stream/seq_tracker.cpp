@@ -3,35 +3,31 @@
 
 namespace ego4o::stream {
 
-bool SeqTracker::accept(uint64_t seq) {
-  last_was_reset_ = false;
+SeqTracker::Arrival SeqTracker::accept(uint64_t seq) {
   const bool restart = started_ && (seq > newest_ + kResetJump || seq + kResetJump < newest_);
   if (!started_ || restart) {
-    if (restart) {
-      ++counts_.resets;
-      last_was_reset_ = true;
-    }
+    if (restart) ++counts_.resets;
     started_ = true;
     newest_ = oldest_ = seq;
     seen_ = 1;
-    return true;
+    return restart ? Arrival::kReset : Arrival::kNew;
   }
   if (seq > newest_) {
     const uint64_t d = seq - newest_;
     counts_.gaps += d - 1;
     seen_ = d >= kWindow ? 1 : (seen_ << d) | 1;
     newest_ = seq;
-    return true;
+    return Arrival::kNew;
   }
   const uint64_t d = newest_ - seq;
   if (d >= kWindow) {
     ++counts_.reordered;
-    return true;
+    return Arrival::kNew;
   }
   const uint64_t bit = uint64_t{1} << d;
   if (seen_ & bit) {
     ++counts_.duplicates;
-    return false;
+    return Arrival::kDuplicate;
   }
   seen_ |= bit;
   ++counts_.reordered;
@@ -39,7 +35,7 @@ bool SeqTracker::accept(uint64_t seq) {
     --counts_.gaps;  // it was counted missing when a later one came
   else if (seq < oldest_)
     oldest_ = seq;
-  return true;
+  return Arrival::kNew;
 }
 
 }  // namespace ego4o::stream

@@ -23,16 +23,18 @@ class SeqTracker {
   static constexpr uint64_t kResetJump = uint64_t{1} << 16;
   static constexpr uint64_t kWindow = 64;
 
-  // True when the sample is new (pass it on), false for a duplicate (drop it).
-  bool accept(uint64_t seq);
+  enum class Arrival {
+    kNew,        // pass it on (in order, after a gap, or reordered)
+    kReset,      // pass it on: the counter restarted here (counts().resets)
+    kDuplicate,  // drop it: this number has arrived before
+  };
+  Arrival accept(uint64_t seq);
 
   const SeqCounts& counts() const { return counts_; }
-  bool reset_seen_last() const { return last_was_reset_; }
   uint64_t newest() const { return newest_; }
 
  private:
   bool started_ = false;
-  bool last_was_reset_ = false;
   uint64_t newest_ = 0;
   uint64_t oldest_ = 0;  // the first number since the start or the last reset: nothing before it was missed
   uint64_t seen_ = 0;    // bit d: newest_ - d has arrived (bit 0 is newest_ itself)
