@@ -97,6 +97,8 @@ TEST_CASE("VQ-VAE config survives a YAML round trip", "[vqvae][config]") {
   c.latent_window_norm = false;
   c.train.lr_schedule = "cosine";
   c.train.lr_min = 1e-6;
+  c.train.dropout = 0.25;
+  c.train.feature_noise_std = 0.125;
   const auto dir = test::temp_dir("vqvae_config");
   save_vqvae_config(c, (dir / "c.yaml").string());
   const auto back = load_vqvae_config((dir / "c.yaml").string());
@@ -108,6 +110,8 @@ TEST_CASE("VQ-VAE config survives a YAML round trip", "[vqvae][config]") {
   CHECK(back.train.seed == c.train.seed);
   CHECK(back.train.lr_schedule == "cosine");
   CHECK(back.train.lr_min == c.train.lr_min);
+  CHECK(back.train.dropout == 0.25);
+  CHECK(back.train.feature_noise_std == 0.125);
 }
 
 TEST_CASE("learning-rate schedules: constant, and a half cosine from lr to lr_min", "[vqvae][config]") {
@@ -146,8 +150,13 @@ TEST_CASE("VQ-VAE config errors name file, line and key", "[vqvae][config]") {
   expect_error("ema_decay: 1.5\n", 1, "ema_decay");
   expect_error("train:\n  lr_schedule: linear\n", 2, "train.lr_schedule");
   expect_error("train:\n  lr: 0.001\n  lr_min: 0.01\n", 3, "train.lr_min");
+  expect_error("train:\n  dropout: 1.0\n", 2, "train.dropout");
+  expect_error("train:\n  feature_noise_std: -0.1\n", 2, "train.feature_noise_std");
+  expect_error("train:\n  feature_noise_std: .nan\n", 2, "train.feature_noise_std");
   CHECK_THROWS_WITH(load_vqvae_config("/nonexistent/v.yaml"), Catch::Contains("/nonexistent/v.yaml"));
   // Defaults apply to an empty mapping.
   const auto d = parse_vqvae_config("{}");
   CHECK(d.codebook_size == 4096);
+  CHECK(d.train.dropout == 0.0);
+  CHECK(d.train.feature_noise_std == 0.0);
 }

@@ -67,6 +67,38 @@ TEST_CASE("encoder divides time by 4, decoder restores it", "[vqvae]") {
   }
 }
 
+TEST_CASE("residual dropout acts in training mode only", "[vqvae]") {
+  threads();
+  torch::manual_seed(3);
+  ResBlock plain(8, 3);
+  ResBlock dropped(8, 3, 0.5);
+  // Same weights in both, so any difference is the dropout.
+  torch::NoGradGuard ng;
+  for (const auto& p : plain->named_parameters()) dropped->named_parameters()[p.key()].copy_(p.value());
+  const auto x = torch::randn({2, 8, 20});
+  const auto branch = plain->forward(x) - x;
+  dropped->train();
+  const auto y = dropped->forward(x) - x;
+  // Inverted dropout: each branch output is either 0 or doubled (p = 0.5).
+  const auto zeroed = (y == 0).to(torch::kFloat).mean().item<double>();
+  CHECK(zeroed > 0.3);
+  CHECK(zeroed < 0.7);
+  const auto kept = y != 0;
+  CHECK(torch::allclose(y.masked_select(kept), 2 * branch.masked_select(kept), 1e-5, 1e-6));
+  dropped->eval();
+  CHECK(torch::allclose(dropped->forward(x), plain->forward(x)));
+  // The model builds its residual blocks with the config's dropout.
+  auto c = tiny();
+  c.train.dropout = 0.5;
+  auto m = make_vqvae(c);
+  const auto f = torch::randn({2, 16, 263});
+  m->eval();
+  const auto idx = m->forward(f).indices;
+  CHECK(torch::equal(m->decode_indices(idx), m->decode_indices(idx)));
+  m->train();
+  CHECK_FALSE(torch::allclose(m->decode_indices(idx), m->decode_indices(idx), 1e-4, 1e-5));
+}
+
 TEST_CASE("the quantiser picks the nearest code (brute force)", "[vqvae][quantiser]") {
   threads();
   torch::manual_seed(2);

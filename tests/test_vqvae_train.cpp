@@ -116,6 +116,33 @@ TEST_CASE("a tiny VQ-VAE overfits one batch", "[vqvae][train]") {
   CHECK(torch::equal(res.model->encode(x), loaded.model->encode(x)));
 }
 
+TEST_CASE("regularised training: seeded, and the noise reaches the input only", "[vqvae][train]") {
+  torch::set_num_threads(1);
+  const auto x = synthetic(4, 16, 2);
+  const auto run = [&](double dropout, double noise, const std::string& name) {
+    auto c = tiny_config();
+    c.train.steps = 100;
+    c.train.dropout = dropout;
+    c.train.feature_noise_std = noise;
+    VqvaeTrainOptions opt;
+    opt.out_dir = test::temp_dir(name).string();
+    opt.console = false;
+    return train_vqvae(c, x, x, kMean, kStd, opt).loss;
+  };
+  const auto plain = run(0, 0, "vqvae_reg_plain");
+  const auto noisy = run(0, 0.5, "vqvae_reg_noise");
+  const auto dropped = run(0.3, 0, "vqvae_reg_drop");
+  REQUIRE(plain.size() == 100u);
+  // The first step's codebook comes from the (noisy) encodings, so the losses part from step one.
+  CHECK(noisy.front() != plain.front());
+  CHECK(dropped.front() != plain.front());
+  CHECK(run(0, 0.5, "vqvae_reg_noise2") == noisy);  // same seed, same noise draws
+  CHECK(run(0.3, 0, "vqvae_reg_drop2") == dropped);
+  // Scored against clean targets, a denoising run still learns.
+  INFO("noisy run: first loss " << noisy.front() << ", last " << noisy.back());
+  CHECK(noisy.back() < noisy.front() / 2);
+}
+
 TEST_CASE("model directories round-trip for both kinds; bad directories are named", "[vqvae][io]") {
   torch::set_num_threads(1);
   for (auto mode : {VqvaeMode::kPart, VqvaeMode::kHolistic}) {

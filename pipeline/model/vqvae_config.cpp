@@ -35,6 +35,10 @@ VqvaeTrainSettings read_train(core::ConfigReader r, VqvaeTrainSettings t) {
   non_negative(r, "steps", t.steps);
   r.get("joint_loss_weight", t.joint_loss_weight);
   r.check(t.joint_loss_weight >= 0, "joint_loss_weight", "must be >= 0");
+  r.get("dropout", t.dropout);
+  r.check(t.dropout >= 0 && t.dropout < 1, "dropout", "must be in [0, 1)");
+  r.get("feature_noise_std", t.feature_noise_std);
+  r.check(t.feature_noise_std >= 0 && t.feature_noise_std <= 10, "feature_noise_std", "must be in [0, 10]");
   r.get("seed", t.seed);
   non_negative(r, "checkpoint_every", t.checkpoint_every);
   positive(r, "log_every", t.log_every);
@@ -114,6 +118,8 @@ std::string vqvae_config_to_yaml(const VqvaeConfig& c) {
   e << YAML::Key << "batch" << YAML::Value << t.batch;
   e << YAML::Key << "steps" << YAML::Value << t.steps;
   e << YAML::Key << "joint_loss_weight" << YAML::Value << t.joint_loss_weight;
+  e << YAML::Key << "dropout" << YAML::Value << t.dropout;
+  e << YAML::Key << "feature_noise_std" << YAML::Value << t.feature_noise_std;
   e << YAML::Key << "seed" << YAML::Value << t.seed;
   e << YAML::Key << "checkpoint_every" << YAML::Value << t.checkpoint_every;
   e << YAML::Key << "log_every" << YAML::Value << t.log_every;
@@ -155,6 +161,8 @@ void vqvae_config_to_json(const VqvaeConfig& c, nlohmann::json& j) {
          {"batch", t.batch},
          {"steps", t.steps},
          {"joint_loss_weight", t.joint_loss_weight},
+         {"dropout", t.dropout},
+         {"feature_noise_std", t.feature_noise_std},
          {"seed", t.seed},
          {"checkpoint_every", t.checkpoint_every},
          {"log_every", t.log_every},

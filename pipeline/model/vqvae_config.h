@@ -22,6 +22,10 @@ struct VqvaeTrainSettings {
   int batch = 128;
   int steps = 28000;               // optimiser steps (≈30 epochs of Nymeria, ego4o-code.md §1)
   double joint_loss_weight = 0.0;  // x MSE of root-relative joints (m) via recover_from_ric; 0 = code's loss
+  // Regularisers against over-fitting the few training subjects; neither is in the seed or the code release,
+  // and 0 turns each off (docs/RESULTS.md, "Regularisation").
+  double dropout = 0.0;            // on each residual branch before its sum, training only (MoMask's ResConv1DBlock)
+  double feature_noise_std = 0.0;  // Gaussian noise on the normalised input features; the targets stay clean
   uint64_t seed = 1234;            // torch::manual_seed and the batch sampler
   int checkpoint_every = 1000;     // steps; 0 = only at the end / at a stop
   int log_every = 50;              // steps between progress lines

@@ -21,21 +21,22 @@ nn::Conv1d conv(int64_t in, int64_t out, int64_t k, int64_t stride = 1, int64_t 
 
 // ---- blocks -------------------------------------------------------------------------------------
 
-ResBlockImpl::ResBlockImpl(int64_t width, int64_t dilation) {
+ResBlockImpl::ResBlockImpl(int64_t width, int64_t dilation, double dropout) : dropout_(dropout) {
   conv1_ = register_module("conv1", conv(width, width, 3, 1, dilation, dilation));
   conv2_ = register_module("conv2", conv(width, width, 1, 1, 0));
 }
 
 at::Tensor ResBlockImpl::forward(const at::Tensor& x) {
-  return x + conv2_->forward(torch::relu(conv1_->forward(torch::relu(x))));
+  const auto branch = conv2_->forward(torch::relu(conv1_->forward(torch::relu(x))));
+  return x + (dropout_ > 0 ? torch::dropout(branch, dropout_, is_training()) : branch);
 }
 
-Resnet1DImpl::Resnet1DImpl(int64_t width, int64_t depth, int64_t growth) {
+Resnet1DImpl::Resnet1DImpl(int64_t width, int64_t depth, int64_t growth, double dropout) {
   for (int64_t d = depth - 1; d >= 0; --d) {
     dilations_.push_back(static_cast<int64_t>(std::llround(std::pow(static_cast<double>(growth), d))));
   }
   for (size_t i = 0; i < dilations_.size(); ++i) {
-    blocks_.push_back(register_module("block" + std::to_string(i), ResBlock(width, dilations_[i])));
+    blocks_.push_back(register_module("block" + std::to_string(i), ResBlock(width, dilations_[i], dropout)));
   }
 }
 
@@ -45,11 +46,11 @@ at::Tensor Resnet1DImpl::forward(at::Tensor x) {
 }
 
 EncoderImpl::EncoderImpl(int64_t in_channels, int64_t width, int64_t out_channels, int64_t down_t, int64_t depth,
-                         int64_t growth) {
+                         int64_t growth, double dropout) {
   in_conv_ = register_module("in_conv", conv(in_channels, width, 3));
   for (int64_t i = 0; i < down_t; ++i) {
     down_convs_.push_back(register_module("down" + std::to_string(i), conv(width, width, 4, 2, 1)));
-    res_.push_back(register_module("res" + std::to_string(i), Resnet1D(width, depth, growth)));
+    res_.push_back(register_module("res" + std::to_string(i), Resnet1D(width, depth, growth, dropout)));
   }
   out_conv_ = register_module("out_conv", conv(width, out_channels, 3));
 }
@@ -61,10 +62,10 @@ at::Tensor EncoderImpl::forward(const at::Tensor& x) {
 }
 
 DecoderImpl::DecoderImpl(int64_t in_channels, int64_t width, int64_t out_channels, int64_t down_t, int64_t depth,
-                         int64_t growth) {
+                         int64_t growth, double dropout) {
   in_conv_ = register_module("in_conv", conv(in_channels, width, 3));
   for (int64_t i = 0; i < down_t; ++i) {
-    res_.push_back(register_module("res" + std::to_string(i), Resnet1D(width, depth, growth)));
+    res_.push_back(register_module("res" + std::to_string(i), Resnet1D(width, depth, growth, dropout)));
     up_convs_.push_back(register_module("up" + std::to_string(i), conv(width, width, 3)));
   }
   mid_conv_ = register_module("mid_conv", conv(width, width, 3));
@@ -201,14 +202,15 @@ VqvaeImpl::VqvaeImpl(const VqvaeConfig& cfg) : cfg_(cfg) {
     part_index_tensors_.push_back(torch::tensor(idx, torch::kLong));
     const auto in = static_cast<int64_t>(idx.size());
     encoders_.push_back(register_module(
-        "encoder_" + names[p],
-        std::make_shared<EncoderImpl>(in, cfg.width, cfg.code_dim, cfg.down_t, cfg.depth, cfg.dilation_growth)));
+        "encoder_" + names[p], std::make_shared<EncoderImpl>(in, cfg.width, cfg.code_dim, cfg.down_t, cfg.depth,
+                                                             cfg.dilation_growth, cfg.train.dropout)));
     quantizers_.push_back(
         register_module("quantizer_" + names[p],
                         std::make_shared<QuantizerEMAResetImpl>(cfg.codebook_size, cfg.code_dim, cfg.ema_decay)));
   }
-  decoder_ = register_module("decoder", std::make_shared<DecoderImpl>(cfg.latent_channels(), cfg.width, kFeatureDim,
-                                                                      cfg.down_t, cfg.depth, cfg.dilation_growth));
+  decoder_ = register_module(
+      "decoder", std::make_shared<DecoderImpl>(cfg.latent_channels(), cfg.width, kFeatureDim, cfg.down_t, cfg.depth,
+                                               cfg.dilation_growth, cfg.train.dropout));
 }
 
 VqvaeImpl::~VqvaeImpl() = default;

@@ -10,13 +10,15 @@
 namespace ego4o::model {
 
 // Pre-activation residual block (vqvae.md §1): y = x + Conv_k1(ReLU(Conv_k3,dil(ReLU(x)))); no norm layer.
+// `dropout` > 0 drops the branch's outputs in training mode before the sum (MoMask's placement).
 class ResBlockImpl : public torch::nn::Module {
  public:
-  ResBlockImpl(int64_t width, int64_t dilation);
+  ResBlockImpl(int64_t width, int64_t dilation, double dropout = 0.0);
   at::Tensor forward(const at::Tensor& x);
 
  private:
   torch::nn::Conv1d conv1_{nullptr}, conv2_{nullptr};
+  double dropout_ = 0.0;
 };
 TORCH_MODULE(ResBlock);
 
@@ -24,7 +26,7 @@ TORCH_MODULE(ResBlock);
 // encoder and decoder, vqvae.md §1).
 class Resnet1DImpl : public torch::nn::Module {
  public:
-  Resnet1DImpl(int64_t width, int64_t depth, int64_t growth);
+  Resnet1DImpl(int64_t width, int64_t depth, int64_t growth, double dropout = 0.0);
   at::Tensor forward(at::Tensor x);
   const std::vector<int64_t>& dilations() const { return dilations_; }
 
@@ -38,7 +40,8 @@ TORCH_MODULE(Resnet1D);
 // [B, in, T] -> [B, out, T / 2^down_t] (ego4o-code.md §1, seed §6.1.1).
 class EncoderImpl : public torch::nn::Module {
  public:
-  EncoderImpl(int64_t in_channels, int64_t width, int64_t out_channels, int64_t down_t, int64_t depth, int64_t growth);
+  EncoderImpl(int64_t in_channels, int64_t width, int64_t out_channels, int64_t down_t, int64_t depth, int64_t growth,
+              double dropout = 0.0);
   at::Tensor forward(const at::Tensor& x);
 
  private:
@@ -52,7 +55,8 @@ TORCH_MODULE(Encoder);
 // Conv1d(width, out, k3). [B, in, T'] -> [B, out, T' * 2^down_t].
 class DecoderImpl : public torch::nn::Module {
  public:
-  DecoderImpl(int64_t in_channels, int64_t width, int64_t out_channels, int64_t down_t, int64_t depth, int64_t growth);
+  DecoderImpl(int64_t in_channels, int64_t width, int64_t out_channels, int64_t down_t, int64_t depth, int64_t growth,
+              double dropout = 0.0);
   at::Tensor forward(const at::Tensor& x);
 
  private:

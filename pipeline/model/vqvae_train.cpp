@@ -208,7 +208,8 @@ VqvaeTrainResult train_vqvae(const VqvaeConfig& cfg, const at::Tensor& train_in,
     if (opt.stop_requested != nullptr && opt.stop_requested->load()) break;  // checkpointed below
     const auto idx = sampler.next();
     const auto x = train.index_select(0, torch::tensor(idx, torch::kLong));
-    const auto out = model->forward(x);
+    // Denoising: the model sees noisy features and is scored against the clean ones (and their joints).
+    const auto out = model->forward(tc.feature_noise_std > 0 ? x + torch::randn_like(x) * tc.feature_noise_std : x);
     const auto recon = torch::mse_loss(out.recon, x);
     auto loss = recon + cfg.commit_beta * out.commit;
     at::Tensor joint;
