@@ -74,7 +74,8 @@ TEST_CASE("residual dropout acts in training mode only", "[vqvae]") {
   ResBlock dropped(8, 3, 0.5);
   // Same weights in both, so any difference is the dropout.
   torch::NoGradGuard ng;
-  for (const auto& p : plain->named_parameters()) dropped->named_parameters()[p.key()].copy_(p.value());
+  auto dropped_params = dropped->named_parameters();
+  for (const auto& p : plain->named_parameters()) dropped_params[p.key()].copy_(p.value());
   const auto x = torch::randn({2, 8, 20});
   const auto branch = plain->forward(x) - x;
   dropped->train();

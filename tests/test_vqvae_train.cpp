@@ -116,7 +116,8 @@ TEST_CASE("a tiny VQ-VAE overfits one batch", "[vqvae][train]") {
   CHECK(torch::equal(res.model->encode(x), loaded.model->encode(x)));
 }
 
-TEST_CASE("regularised training: seeded, and the noise reaches the input only", "[vqvae][train]") {
+TEST_CASE("regularised training: seeded, each regulariser changes the run, a denoising run still learns",
+          "[vqvae][train]") {
   torch::set_num_threads(1);
   const auto x = synthetic(4, 16, 2);
   const auto run = [&](double dropout, double noise, const std::string& name) {
