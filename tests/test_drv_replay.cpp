@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <limits>
 #include <thread>
 
 #include "drivers/replay/recording.h"
@@ -205,6 +206,103 @@ TEST_CASE("text stamped before the first sample (data clock not started) does no
   bool description = false;
   for (const auto& ev : sink.events()) description = description || ev.text == "a person walks";
   CHECK(description);
+}
+
+namespace {
+
+// 300 samples of the usual time line with the stamps of some moved by `shift_ns` (a sample index -> shift),
+// and a description after sample 10. Returns the recorded stamps of the samples, in file order.
+std::vector<int64_t> write_shifted(const fs::path& p, const std::vector<std::pair<int, int64_t>>& shifts) {
+  replay::WriterOptions opt;
+  opt.flush_interval_s = 1e6;
+  replay::RecordingWriter w(p.string(), opt, kStart);
+  w.write_config(kStart, "imu: []\n");
+  std::vector<int64_t> stamps;
+  for (int i = 0; i < 300; ++i) {
+    ImuSample s = sample(i);
+    for (const auto& [at, by] : shifts) {
+      if (at == i) s.host_t_ns += by;
+    }
+    w.write(s);
+    stamps.push_back(s.host_t_ns);
+    if (i == 10) w.write_description(s.host_t_ns, "a person walks");
+  }
+  w.close();
+  return stamps;
+}
+
+}  // namespace
+
+TEST_CASE("an isolated stamp far off the recording's time line is skipped and counted; a real gap is replayed") {
+  const auto dir = test::temp_dir("drv_replay_outlier");
+  constexpr int64_t kDay = 86'400LL * 1'000'000'000LL;
+  constexpr int64_t kSpan = 299 * kPeriod;
+  SECTION("a day ahead, a day behind, the first and the last sample: each left out, not slept on") {
+    const auto p = dir / "spikes.e4rec";
+    // Sample 11 follows the description, which must still come out, in order, after sample 10.
+    write_shifted(p,
+                  {{0, kDay}, {11, kDay}, {100, -kDay}, {200, std::numeric_limits<int64_t>::max() / 2}, {299, kDay}});
+    VirtualClock clock(1'000'000);
+    ReplaySource src(config(p, 1.0), &clock);
+    test::CollectSink sink;
+    test::run_to_end(src, sink);
+    const auto imu = sink.imu();
+    REQUIRE(imu.size() == 295);
+    for (const auto& s : imu) {
+      CHECK(s.seq * 5 + core::index_of(s.location) != 0);
+      CHECK(std::abs(s.host_t_ns - kStart) <= kSpan);
+    }
+    for (size_t i = 1; i < imu.size(); ++i) CHECK(imu[i].host_t_ns > imu[i - 1].host_t_ns);
+    // Paced from sample 1 to sample 298: 297 periods, not a day.
+    CHECK(clock.now_ns() == 1'000'000 + 297 * kPeriod);
+    CHECK(src.stats().parse_errors == 5);
+    CHECK(src.stats().samples == 295);
+    const auto ev = sink.events();
+    int errors = 0, description_at = -1;
+    for (size_t k = 0; k < ev.size(); ++k) {
+      if (ev[k].type == DriverEventType::kError) {
+        ++errors;
+        CHECK(ev[k].kind == "stamp_outlier");
+        CHECK_THAT(ev[k].text, Catch::Contains("spikes.e4rec") && Catch::Contains("+86399.998 s off"));
+      }
+      if (ev[k].text == "a person walks") description_at = static_cast<int>(k);
+    }
+    CHECK(errors == 1);  // the first is said, the rest counted
+    CHECK(description_at >= 0);
+    CHECK(src.report().clean_end);
+  }
+  SECTION("a gap of 10 s in every sensor is replayed as recorded, and so are two far stamps in a row") {
+    const auto p = dir / "gap.e4rec";
+    std::vector<std::pair<int, int64_t>> shifts;
+    for (int i = 150; i < 300; ++i) shifts.emplace_back(i, 10 * core::kNsPerSecond);
+    shifts.emplace_back(50, kDay);
+    shifts.emplace_back(51, kDay);
+    const auto stamps = write_shifted(p, shifts);
+    VirtualClock clock(1'000'000);
+    ReplaySource src(config(p, 1.0), &clock);
+    test::CollectSink sink;
+    test::run_to_end(src, sink);
+    const auto imu = sink.imu();
+    REQUIRE(imu.size() == 300);
+    for (size_t i = 0; i < imu.size(); ++i) CHECK(imu[i].host_t_ns == stamps[i]);
+    CHECK(src.stats().parse_errors == 0);
+  }
+  SECTION("a loop's time shift is the span without the outlier") {
+    const auto p = dir / "loop.e4rec";
+    write_shifted(p, {{120, kDay}});
+    auto c = config(p, 0);
+    c.loop = true;
+    ReplaySource src(c);
+    test::CollectSink sink;
+    src.start(sink);
+    while (sink.imu_count() < 500) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    src.stop();
+    const auto imu = sink.imu();
+    REQUIRE(imu.size() >= 500);
+    // Pass 1 starts one mean interval after pass 0's last sample (299 samples over 299 x 2 ms).
+    CHECK(imu[299].host_t_ns == imu[0].host_t_ns + kSpan + kSpan / 298);
+    CHECK(src.stats().parse_errors >= 2);  // once in each pass that reached it
+  }
 }
 
 TEST_CASE("a truncated recording replays its whole chunks and reports what was discarded") {

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <stdexcept>
 
 #include "pipeline/core/clock.h"
@@ -13,6 +14,9 @@
 
 namespace ego4o::drivers {
 namespace {
+
+// A sample or frame further than this from both its neighbours in the file is a stamp outlier (play_pass).
+constexpr int64_t kMaxStampJumpNs = core::kNsPerSecond;
 
 // The kError event's kind for a pass that left something out, most serious cause first.
 const char* damage_kind(const replay::ReadReport& rep) {
@@ -168,14 +172,15 @@ bool ReplaySource::play_pass(std::stop_token stop, SampleSink& sink, Pacer& pace
       counted = seen;
     }
   };
-  while (auto rec = reader.next()) {
-    count_errors();
-    if (auto* s = std::get_if<stream::ImuSample>(&*rec)) {
+
+  // Re-emits one record; false when stopped.
+  auto emit = [&](replay::Record& rec) {
+    if (auto* s = std::get_if<stream::ImuSample>(&rec)) {
       note(s->host_t_ns);
       seq_max = std::max(seq_max, s->seq);
       ++imu_count;
       ++counts.in_file;
-      if (!cfg_.imu || !(cfg_.locations & (1u << core::index_of(s->location)))) continue;
+      if (!cfg_.imu || !(cfg_.locations & (1u << core::index_of(s->location)))) return true;
       s->host_t_ns += t_shift_ns_;
       s->device_t_ns += t_shift_ns_;
       s->seq += seq_shift_;
@@ -185,11 +190,11 @@ bool ReplaySource::play_pass(std::stop_token stop, SampleSink& sink, Pacer& pace
       sink.push_imu(*s);
       ++counts.delivered;
       stats_.samples.fetch_add(1, std::memory_order_relaxed);
-    } else if (auto* f = std::get_if<stream::CameraFrame>(&*rec)) {
+    } else if (auto* f = std::get_if<stream::CameraFrame>(&rec)) {
       note(f->host_t_ns);
       seq_max = std::max(seq_max, f->seq);
       ++counts.in_file;
-      if (!cfg_.camera) continue;
+      if (!cfg_.camera) return true;
       f->host_t_ns += t_shift_ns_;
       f->device_t_ns += t_shift_ns_;
       f->seq += seq_shift_;
@@ -198,8 +203,8 @@ bool ReplaySource::play_pass(std::stop_token stop, SampleSink& sink, Pacer& pace
       sink.push_frame(*f);
       ++counts.delivered;
       stats_.samples.fetch_add(1, std::memory_order_relaxed);
-    } else if (auto* t = std::get_if<replay::TextRecord>(&*rec)) {
-      if (!cfg_.text) continue;
+    } else if (auto* t = std::get_if<replay::TextRecord>(&rec)) {
+      if (!cfg_.text) return true;
       const int64_t t_ns = t->host_t_ns + t_shift_ns_;
       // Text ahead of the first sample (the config and description written when recording started) goes
       // out at once: its stamp comes from the recorder's data clock, which may not have started yet (0),
@@ -215,8 +220,72 @@ bool ReplaySource::play_pass(std::stop_token stop, SampleSink& sink, Pacer& pace
       ev.text = t->text;
       sink.push_event(ev);
     }
+    return !stop.stop_requested();
+  };
+
+  // Each IMU sample or camera frame waits until the next one is read (the text records between them wait
+  // with it), so that an isolated stamp far off the recording's time line can be left out. The recorder
+  // writes in the order the pipeline took the samples, within milliseconds of host-time order, so a record
+  // more than kMaxStampJumpNs from both its neighbours, while they are within that of each other, cannot be
+  // a recorded sample's stamp. Passed on, a stamp a day ahead would make the pacer sleep for that day
+  // (speed 1), make every later sample late in the pipeline, and stretch a loop's time shift by a day. At the
+  // file's ends the one neighbour decides. Two such stamps in a row are not isolated and go through.
+  std::optional<replay::Record> held;
+  int64_t held_t_ns = 0;
+  uint64_t held_index = 0, timed_read = 0;
+  std::vector<replay::Record> held_text;  // text records read after `held`, in file order
+  std::optional<int64_t> kept_t_ns;       // stamp of the last sample or frame let through
+  auto far = [](int64_t a, int64_t b) {
+    return std::abs(static_cast<long double>(a) - static_cast<long double>(b)) > kMaxStampJumpNs;
+  };
+  auto decide = [&](std::optional<int64_t> next_t_ns) {
+    const bool isolated = (kept_t_ns || next_t_ns) && (!kept_t_ns || far(held_t_ns, *kept_t_ns)) &&
+                          (!next_t_ns || far(held_t_ns, *next_t_ns)) &&
+                          (!kept_t_ns || !next_t_ns || !far(*kept_t_ns, *next_t_ns));
+    if (!isolated) {
+      kept_t_ns = held_t_ns;
+      if (!emit(*held)) return false;
+    } else {
+      stats_.parse_errors.fetch_add(1, std::memory_order_relaxed);
+      if (stamp_outliers_++ == 0) {
+        const int64_t ref_t_ns = kept_t_ns ? *kept_t_ns : *next_t_ns;
+        const std::string what = fmt::format(
+            "{}: skipped {} stamped {} ns (sample or frame {} of the file), {:+.3f} s off the recording's time "
+            "line; further ones are only counted (driver_parse_error)",
+            cfg_.path, std::holds_alternative<stream::ImuSample>(*held) ? "an IMU sample" : "a camera frame", held_t_ns,
+            held_index, static_cast<double>((static_cast<long double>(held_t_ns) - ref_t_ns) / 1e9L));
+        spdlog::warn("replay: {}", what);
+        sink.push_event(DriverEvent{DriverEventType::kError, name(), {}, {}, 0, last_t_ns_, 0, "stamp_outlier", what});
+      }
+    }
+    held.reset();
+    for (auto& t : held_text) {
+      if (!emit(t)) return false;
+    }
+    held_text.clear();
+    return true;
+  };
+
+  while (auto rec = reader.next()) {
+    count_errors();
+    const auto* s = std::get_if<stream::ImuSample>(&*rec);
+    const auto* f = std::get_if<stream::CameraFrame>(&*rec);
+    if (!s && !f) {
+      if (held) {
+        held_text.push_back(std::move(*rec));
+      } else if (!emit(*rec)) {
+        return false;
+      }
+      continue;
+    }
+    const int64_t t_ns = s ? s->host_t_ns : f->host_t_ns;
+    if (held && !decide(t_ns)) return false;
+    held = std::move(*rec);
+    held_t_ns = t_ns;
+    held_index = timed_read++;
     if (stop.stop_requested()) return false;
   }
+  if (held && !decide(std::nullopt)) return false;
   count_errors();  // a torn tail is found by the last read
   if (t_max >= t_min) {
     const int64_t span = t_max - t_min;

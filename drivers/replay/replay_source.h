@@ -37,7 +37,8 @@ ReplayConfig load_replay_config(const DriverOptions& opt);
 // verified chunk (RecordingReader does that); what was discarded is in report(), logged, and sent
 // as a kError event before kEndOfStream. With `loop`, pass n adds n x (span + one mean sample
 // interval) to every timestamp and n x (max seq + 1) to every sequence number, so time and
-// sequences keep increasing for the pipeline.
+// sequences keep increasing for the pipeline. An isolated stamp far off the recording's time line is skipped
+// and counted (docs/DRIVERS.md "replay").
 class ReplaySource final : public ImuSource {
  public:
   // Opens the file at once, so a missing or foreign file fails here (replay::RecordingError).
@@ -77,7 +78,8 @@ class ReplaySource final : public ImuSource {
   // Per-pass time and sequence shifts (loop), and what the current pass has seen to compute them.
   int64_t t_shift_ns_ = 0;
   uint64_t seq_shift_ = 0;
-  int64_t last_t_ns_ = 0;  // stamp of the last record emitted, for the closing events
+  int64_t last_t_ns_ = 0;        // stamp of the last record emitted, for the closing events
+  uint64_t stamp_outliers_ = 0;  // samples and frames skipped as stamp outliers, all passes (play_pass)
   bool started_ = false;
   std::jthread thread_;
 };
