@@ -51,3 +51,39 @@ TEST_CASE("an npy shape that disagrees with the file's data is refused before an
   CHECK_THROWS_WITH(read_npy(write_raw(dir / "digits.npy", "99999999999999999999,", 24)),
                     Catch::Contains("digits.npy") && Catch::Contains("out of range"));
 }
+
+TEST_CASE("npy headers are parsed without recursion: a 60 KB header reads, a malformed one names what is wrong",
+          "[npy]") {
+  const auto dir = std::filesystem::temp_directory_path() / "ego4o_test_npy";
+  std::filesystem::create_directories(dir);
+  // Whitespace inside the dict is valid; std::regex's recursive matcher overflowed the stack on this.
+  const auto wide = read_npy(write_raw(dir / "wide.npy", std::string(60000, ' ') + "2, 3" + std::string(100, ' '), 24));
+  CHECK(wide.shape == std::vector<int64_t>{2, 3});
+  CHECK(read_npy(write_raw(dir / "scalar.npy", "", 4)).size() == 1);
+  CHECK(read_npy(write_raw(dir / "trailing.npy", "263,", 263 * 4)).shape == std::vector<int64_t>{263});
+  CHECK_THROWS_WITH(read_npy(write_raw(dir / "negative.npy", "-263,", 263 * 4)),
+                    Catch::Contains("negative.npy") && Catch::Contains("non-negative integers"));
+  CHECK_THROWS_WITH(read_npy(write_raw(dir / "letters.npy", "2, x", 24)), Catch::Contains("letters.npy"));
+  CHECK_THROWS_WITH(read_npy(write_raw(dir / "open.npy", "2, 3), 'extra': (1", 24)),
+                    Catch::Contains("unknown key 'extra'"));
+  auto raw_header = [&](const std::string& name, const std::string& header) {
+    const auto path = dir / name;
+    std::ofstream out(path, std::ios::binary);
+    out.write("\x93NUMPY\x01\x00", 8);
+    const char len[2] = {static_cast<char>(header.size() & 0xff), static_cast<char>(header.size() >> 8)};
+    out.write(len, 2);
+    out << header << std::string(24, '\0');
+    return path.string();
+  };
+  CHECK_THROWS_WITH(read_npy(raw_header("long_descr.npy", "{'descr': '" + std::string(60000, 'f') +
+                                                              "', 'fortran_order': False, 'shape': (6,), }\n")),
+                    Catch::Contains("long_descr.npy") && Catch::Contains("not supported"));
+  CHECK_THROWS_WITH(read_npy(raw_header("noshape.npy", "{'descr': '<f4', 'fortran_order': False, }\n")),
+                    Catch::Contains("no shape"));
+  CHECK_THROWS_WITH(read_npy(raw_header("fortran.npy", "{'descr': '<f4', 'fortran_order': True, 'shape': (6,), }\n")),
+                    Catch::Contains("Fortran"));
+  CHECK_THROWS_WITH(read_npy(raw_header("unterminated.npy", "{'descr': '<f4, 'shape': (6,)\n")),
+                    Catch::Contains("unterminated.npy") && Catch::Contains("bad header"));
+  CHECK_THROWS_WITH(read_npy(raw_header("after.npy", "{'descr': '<f4', 'fortran_order': False, 'shape': (6,), } x\n")),
+                    Catch::Contains("after the dict"));
+}

@@ -5,7 +5,6 @@
 #include <cstring>
 #include <fstream>
 #include <limits>
-#include <regex>
 #include <stdexcept>
 
 namespace ego4o::core {
@@ -15,6 +14,103 @@ int64_t NpyArray::size() const {
   for (auto d : shape) n *= d;  // read_npy bounds the product by the file's size
   return n;
 }
+
+namespace {
+
+struct NpyHeader {
+  std::string descr;
+  bool fortran_order = false;
+  std::vector<int64_t> shape;
+};
+
+// The header is a Python dict literal: {'descr': '<f4', 'fortran_order': False, 'shape': (3, 4), } padded with
+// spaces and a newline. A small scanner rather than std::regex, whose recursive matcher overflows the stack on
+// the long (and valid) runs of whitespace a 64 KiB header may hold.
+template <typename Fail>
+NpyHeader parse_npy_header(const std::string& text, const Fail& fail) {
+  size_t i = 0;
+  auto where = [&] { return " at header byte " + std::to_string(i); };
+  auto ws = [&] {
+    while (i < text.size() && (text[i] == ' ' || text[i] == '\t' || text[i] == '\n' || text[i] == '\r')) ++i;
+  };
+  auto expect = [&](char c) {
+    ws();
+    if (i >= text.size() || text[i] != c) throw fail(std::string("bad header: expected '") + c + "'" + where());
+    ++i;
+  };
+  auto string_lit = [&] {
+    ws();
+    if (i >= text.size() || (text[i] != '\'' && text[i] != '"')) throw fail("bad header: expected a string" + where());
+    const char q = text[i++];
+    const size_t close = text.find(q, i);
+    if (close == std::string::npos) throw fail("bad header: unterminated string" + where());
+    std::string v = text.substr(i, close - i);
+    i = close + 1;
+    return v;
+  };
+  NpyHeader h;
+  bool have_descr = false, have_shape = false;
+  expect('{');
+  for (;;) {
+    ws();
+    if (i < text.size() && text[i] == '}') {
+      ++i;
+      break;
+    }
+    const std::string key = string_lit();
+    expect(':');
+    ws();
+    if (key == "descr") {
+      h.descr = string_lit();
+      have_descr = true;
+    } else if (key == "fortran_order") {
+      if (text.compare(i, 4, "True") == 0) {
+        h.fortran_order = true;
+        i += 4;
+      } else if (text.compare(i, 5, "False") == 0) {
+        i += 5;
+      } else {
+        throw fail("bad header: fortran_order must be True or False" + where());
+      }
+    } else if (key == "shape") {
+      expect('(');
+      for (;;) {
+        ws();
+        if (i < text.size() && text[i] == ')') {
+          ++i;
+          break;
+        }
+        int64_t v = 0;
+        const auto r = std::from_chars(text.data() + i, text.data() + text.size(), v);
+        if (r.ec == std::errc::result_out_of_range) throw fail("shape dimension out of range" + where());
+        if (r.ec != std::errc() || v < 0) throw fail("bad header: shape must hold non-negative integers" + where());
+        i = static_cast<size_t>(r.ptr - text.data());
+        h.shape.push_back(v);
+        ws();
+        if (i < text.size() && text[i] == ',')
+          ++i;
+        else if (i >= text.size() || text[i] != ')')
+          throw fail("bad header: expected ',' or ')' in shape" + where());
+      }
+      have_shape = true;
+    } else {
+      throw fail("bad header: unknown key '" + key + "'" + where());
+    }
+    ws();
+    if (i < text.size() && text[i] == ',') {
+      ++i;
+    } else if (i >= text.size() || text[i] != '}') {
+      throw fail("bad header: expected ',' or '}'" + where());
+    }
+  }
+  ws();
+  if (i != text.size()) throw fail("bad header: unexpected text after the dict" + where());
+  if (!have_descr) throw fail("no descr in header");
+  if (!have_shape) throw fail("no shape in header");
+  return h;
+}
+
+}  // namespace
 
 NpyArray read_npy(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
@@ -39,25 +135,20 @@ NpyArray read_npy(const std::string& path) {
   std::string header(header_len, '\0');
   if (!in.read(header.data(), header_len)) throw fail("truncated header");
 
-  std::smatch m;
-  if (!std::regex_search(header, m, std::regex("'descr'\\s*:\\s*'([^']*)'"))) throw fail("no descr in header");
-  const std::string descr = m[1];
-  if (descr != "<f4" && descr != "<f8") throw fail("dtype " + descr + " not supported (need <f4 or <f8)");
-  if (std::regex_search(header, m, std::regex("'fortran_order'\\s*:\\s*(True|False)")) && m[1] == "True") {
-    throw fail("Fortran-ordered arrays are not supported");
+  const NpyHeader h = parse_npy_header(header, fail);
+  const std::string& descr = h.descr;
+  if (descr != "<f4" && descr != "<f8") {
+    throw fail("dtype " + (descr.size() > 40 ? descr.substr(0, 40) + "..." : descr) +
+               " not supported (need <f4 or <f8)");
   }
-  if (!std::regex_search(header, m, std::regex("'shape'\\s*:\\s*\\(([^)]*)\\)"))) throw fail("no shape in header");
+  if (h.fortran_order) throw fail("Fortran-ordered arrays are not supported");
   NpyArray a;
-  const std::string dims = m[1];
+  std::string dims;
+  for (size_t i = 0; i < h.shape.size(); ++i) dims += (i ? ", " : "") + std::to_string(h.shape[i]);
   // The shape decides the allocation, so it is checked against the bytes the file holds before any is made.
   const int64_t itemsize = descr == "<f4" ? 4 : 8;
   int64_t n = 1;
-  std::regex num("\\d+");
-  for (auto it = std::sregex_iterator(dims.begin(), dims.end(), num); it != std::sregex_iterator(); ++it) {
-    const std::string d = it->str();
-    int64_t v = 0;
-    const auto r = std::from_chars(d.data(), d.data() + d.size(), v);
-    if (r.ec != std::errc() || r.ptr != d.data() + d.size()) throw fail("shape dimension " + d + " out of range");
+  for (const int64_t v : h.shape) {
     if (v > 0 && n > std::numeric_limits<int64_t>::max() / itemsize / v) throw fail("shape (" + dims + ") too large");
     n *= v;
     a.shape.push_back(v);
