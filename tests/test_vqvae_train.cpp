@@ -192,6 +192,16 @@ TEST_CASE("model directories round-trip for both kinds; bad directories are name
   CHECK_THROWS_WITH(load_vqvae(dir.string()), Catch::Contains("std.npy") && Catch::Contains("> 0"));
   std::ofstream(dir / "model.json") << "[1, 2]";
   CHECK_THROWS_WITH(load_vqvae(dir.string()), Catch::Contains("model.json"));
+  // One NaN weight would load and make every pose NaN: refused, naming the file and the tensor.
+  {
+    torch::NoGradGuard ng;
+    auto p = m->named_parameters().values().back();
+    p.view({-1})[p.numel() - 1] = std::numeric_limits<float>::quiet_NaN();
+  }
+  save_vqvae(dir.string(), *m, kMean, kStd);
+  CHECK_THROWS_WITH(load_vqvae(dir.string()), Catch::Contains("weights.pt") && Catch::Contains("non-finite"));
+  std::ofstream(dir / kVqvaeWeightsFile, std::ios::trunc) << "PK\x03\x04 not a zip archive";
+  CHECK_THROWS_WITH(load_vqvae(dir.string()), Catch::Contains("weights.pt"));
 }
 
 TEST_CASE("resume continues at the same step with the uninterrupted run's results", "[vqvae][train]") {

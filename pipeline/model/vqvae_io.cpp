@@ -42,6 +42,8 @@ void load_module_weights(torch::nn::Module& module, const std::string& file) {
     module.load(archive);
   } catch (const c10::Error& e) {
     throw std::runtime_error(file + ": weights do not fit the model: " + e.what_without_backtrace());
+  } catch (const std::exception& e) {  // a damaged archive can fail in TorchScript's parser, not as a c10::Error
+    throw std::runtime_error(file + ": not a readable weights file: " + e.what());
   }
   const auto params = module.named_parameters();
   const auto buffers = module.named_buffers();
@@ -53,6 +55,12 @@ void load_module_weights(torch::nn::Module& module, const std::string& file) {
       s << file << ": weights do not fit the model: '" << name << "' has shape " << (t ? t->sizes() : at::IntArrayRef{})
         << ", the model expects " << at::IntArrayRef(shape);
       throw std::runtime_error(s.str());
+    }
+    // A NaN or inf in one weight loads without complaint and turns every pose into NaN or nonsense downstream.
+    if (t->is_floating_point() && !torch::isfinite(*t).all().item<bool>()) {
+      const int64_t bad = (~torch::isfinite(t->detach().reshape({-1}))).nonzero()[0].item<int64_t>();
+      throw std::runtime_error(file + ": '" + name + "' holds a non-finite value (at flat index " +
+                               std::to_string(bad) + "): the weights are damaged");
     }
   }
 }
