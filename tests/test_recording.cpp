@@ -383,6 +383,43 @@ TEST_CASE("salvage mode reads every chunk behind a damaged file header; stop mod
   CHECK_THROWS_WITH(RecordingReader(bad_path.string(), salvage), Catch::Contains("recording version 2"));
 }
 
+TEST_CASE("salvage gives up on overlapping chunk headers that verify while their payloads do not, in bounded time",
+          "[recording]") {
+  // A crafted file: the recording's own file header, then 400 chunk headers 24 bytes apart, each with a valid
+  // header CRC, a 1 MiB payload and a wrong payload CRC. Salvage re-scans from one byte past each failure, so
+  // without a bound it would check 400 MiB of payloads (64 MiB headers: hours for a file of 70 MB).
+  const auto dir = test::temp_dir("rec_overlap");
+  const auto good = dir / "good.e4rec";
+  make_recording(good, 10, 10);
+  auto bytes = read_bytes(good);
+  bytes.resize(32);
+  constexpr uint32_t kPayload = 1u << 20;
+  for (int k = 0; k < 400; ++k) {
+    std::vector<uint8_t> h;
+    auto put32 = [&](uint32_t v) {
+      for (int b = 0; b < 4; ++b) h.push_back(static_cast<uint8_t>(v >> (8 * b)));
+    };
+    put32(0x4B433445u);  // "E4CK"
+    put32(1);            // records chunk, no flags
+    put32(kPayload);
+    put32(1);
+    put32(0xDEADBEEFu);
+    put32(crc32(std::span<const uint8_t>(h)));
+    bytes.insert(bytes.end(), h.begin(), h.end());
+  }
+  bytes.resize(bytes.size() + kPayload, 0);
+  const auto p = dir / "overlap.e4rec";
+  write_bytes(p, bytes, bytes.size());
+  RecordingReader r(p.string(), ReaderOptions{true});
+  CHECK(r.read_all().empty());
+  const auto& rep = r.report();
+  CHECK_THAT(rep.stop_reason, Catch::Contains("chunk payload CRC mismatch at byte 32") &&
+                                  Catch::Contains("salvage gave up") && Catch::Contains("more than twice the file"));
+  CHECK(rep.chunks_discarded < 100);  // twice the 1.1 MB file + 64 MiB of 1 MiB payloads, not all 400
+  CHECK(rep.bytes_ok + rep.bytes_discarded == bytes.size());
+  CHECK(!rep.clean_end);
+}
+
 TEST_CASE("garbage and foreign files give clear errors or a clean stop, never a crash", "[recording]") {
   const auto dir = test::temp_dir("rec_garbage");
   const auto p = dir / "g.bin";

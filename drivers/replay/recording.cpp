@@ -313,6 +313,19 @@ void RecordingReader::stop(const std::string& reason, uint64_t at) {
   if (report_.stop_reason.empty()) report_.stop_reason = reason + " at byte " + std::to_string(at);
   ++report_.chunks_discarded;
   if (opt_.skip_corrupt_chunks) {
+    // Salvage re-scans from one byte past each bad chunk, so chunk headers that verify but claim long payloads
+    // that do not (only a crafted file has them: a random header passes its CRC once in 2^32) would each cost
+    // a read of up to 64 MiB, 24 bytes apart: hours for a file of 70 MB. Real damage never checks more than
+    // about the file's size of failed payloads; past twice that the salvage ends, saying why.
+    if (failed_payload_bytes_ > 2 * file_size_ + kMaxChunkPayload) {
+      report_.bytes_discarded += file_size_ - at;
+      report_.stop_reason += "; salvage gave up at byte " + std::to_string(at) + ": " +
+                             std::to_string(failed_payload_bytes_) +
+                             " bytes of chunk payloads failed their CRC, more than twice the file (chunk headers "
+                             "that verify but whose payloads do not, overlapping)";
+      done_ = true;
+      return;
+    }
     if (auto next = find_next_chunk(at + 1)) {
       report_.bytes_discarded += *next - at;
       offset_ = *next;
@@ -379,6 +392,7 @@ bool RecordingReader::read_chunk() {
       continue;
     }
     if (crc32(payload) != h->payload_crc) {
+      failed_payload_bytes_ += payload.size();
       stop("chunk payload CRC mismatch", at);
       continue;
     }

@@ -173,6 +173,7 @@ class RecordingReader {
   uint32_t version_ = 0;
   int64_t start_host_t_ns_ = 0;
   bool done_ = false;
+  uint64_t failed_payload_bytes_ = 0;  // payload bytes read whose CRC failed (bounds the salvage scan)
   std::vector<Record> queue_;
   size_t queue_pos_ = 0;
   ReadReport report_;
