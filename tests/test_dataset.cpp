@@ -305,6 +305,26 @@ TEST_CASE("a dataset builds, loads and passes inspection", "[dataset]") {
                     Catch::Contains("train/windows.json"));
   std::ofstream(bad / "train/windows.json") << "{\"clip\": [1, 2";
   CHECK_THROWS_WITH(dataset::load_dataset(bad.string(), false), Catch::Contains("train/windows.json"));
+  CHECK_THROWS_WITH(load_edited("manifest.json", [](json& m) { m["version"] = 100000; }),
+                    Catch::Contains("manifest.json") && Catch::Contains("version 100000, this build reads version 1"));
+  CHECK_THROWS_WITH(load_edited("manifest.json", [](json& m) { m["feature_dim"] = 29; }),
+                    Catch::Contains("manifest.json") && Catch::Contains("feature_dim 29"));
+  CHECK_THROWS_WITH(load_edited("manifest.json", [](json& m) { m["fps"] = -1; }),
+                    Catch::Contains("manifest.json") && Catch::Contains("fps -1"));
+  CHECK_THROWS_WITH(load_edited("manifest.json", [](json& m) { m["frames_per_window"] = true; }),
+                    Catch::Contains("manifest.json") && Catch::Contains("frames_per_window"));
+  // A NaN in a tensor file is damage, named with its file and index rather than turning metrics into NaN.
+  std::filesystem::remove_all(bad);
+  std::filesystem::copy(out, bad, std::filesystem::copy_options::recursive);
+  {
+    std::fstream f(bad / "val/joints.f32", std::ios::in | std::ios::out | std::ios::binary);
+    const float nan = std::numeric_limits<float>::quiet_NaN();
+    f.seekp(4 * 1234);
+    f.write(reinterpret_cast<const char*>(&nan), 4);
+  }
+  CHECK_NOTHROW(dataset::load_dataset(bad.string(), false));
+  CHECK_THROWS_WITH(dataset::load_dataset(bad.string()),
+                    Catch::Contains("val/joints.f32") && Catch::Contains("value 1234 is NaN"));
 }
 
 TEST_CASE("a clip rotated by any heading gives the same normalised window", "[dataset]") {

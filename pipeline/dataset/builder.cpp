@@ -368,7 +368,7 @@ BuildSummary build_dataset(const BuildOptions& o, const ClipLoader& loader, cons
   sum.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   json manifest = {
       {"format", "ego4o-dataset"},
-      {"version", 1},
+      {"version", kDatasetVersion},
       {"ego4o_version", kVersion},
       {"fps", o.fps},
       {"window", o.window},

@@ -3,6 +3,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -38,6 +40,13 @@ std::vector<float> read_f32(const fs::path& p, int64_t expected_values) {
   in.seekg(0);
   in.read(reinterpret_cast<char*>(v.data()), bytes);
   if (!in) throw std::runtime_error(p.string() + ": short read");
+  // The builder writes finite values only (inspect checks the physics): a NaN here is damage, and it would come
+  // out as NaN metrics or a NaN training loss far from its cause.
+  const auto bad = std::find_if(v.begin(), v.end(), [](float x) { return !std::isfinite(x); });
+  if (bad != v.end()) {
+    throw std::runtime_error(p.string() + ": value " + std::to_string(bad - v.begin()) + " is " +
+                             (std::isnan(*bad) ? "NaN" : "infinite") + ": the file is damaged; rebuild the dataset");
+  }
   return v;
 }
 
@@ -111,8 +120,23 @@ Dataset load_dataset(const std::string& dir_str, bool load_tensors) {
   auto bad = [&](const std::string& what) { return std::runtime_error(manifest.string() + ": " + what); };
   try {
     if (m.at("format").get<std::string>() != "ego4o-dataset") throw bad("format is not ego4o-dataset");
+    // nlohmann reads true as 1: counts must be integers in the file, not merely convertible to one.
+    auto integer = [&](const char* key) {
+      if (!m.at(key).is_number_integer()) throw bad(std::string(key) + " must be an integer");
+      return m.at(key).get<int>();
+    };
+    const int version = integer("version");
+    if (version != kDatasetVersion) {
+      throw bad("version " + std::to_string(version) + ", this build reads version " + std::to_string(kDatasetVersion));
+    }
+    if (integer("feature_dim") != kFeatureDim) {
+      throw bad("feature_dim " + std::to_string(integer("feature_dim")) + ", the features have " +
+                std::to_string(kFeatureDim));
+    }
     d.fps = m.at("fps").get<double>();
-    d.window = m.at("window").get<int>();
+    d.window = integer("window");
+    if (!(d.fps > 0) || !std::isfinite(d.fps)) throw bad("fps " + std::to_string(d.fps) + " must be > 0");
+    if (integer("frames_per_window") < 1) throw bad("frames_per_window must be >= 1");
     const auto mean = m.at("stats").at("mean").get<std::vector<float>>();
     const auto stdv = m.at("stats").at("std").get<std::vector<float>>();
     if (mean.size() != kFeatureDim || stdv.size() != kFeatureDim) throw bad("stats must have 263 values");

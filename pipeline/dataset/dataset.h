@@ -8,6 +8,7 @@
 
 namespace ego4o::dataset {
 
+constexpr int kDatasetVersion = 1;  // manifest.json "version": bumped only for an incompatible layout
 constexpr int kFeatureDim = 263;
 constexpr int kJoints = 22;
 constexpr int kImuLocations = 5;
