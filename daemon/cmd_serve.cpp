@@ -1,6 +1,7 @@
 // `ego4o serve`: the capture daemon (docs/DAEMON.md), and the table of pose estimators this executable offers.
 #include <memory>
 #include <optional>
+#include <stdexcept>
 #include <string>
 
 #include "daemon/capture_estimator.h"
@@ -29,6 +30,16 @@ void RunOverrides::add_to(CLI::App& cmd, const std::string& for_s_help) {
 void RunOverrides::apply(DaemonConfig& config) const {
   if (!pub.empty()) config.publish.pub_endpoint = pub;
   if (!control.empty()) config.publish.control_endpoint = control;
+  // The overrides skip the config's validation, so they get its endpoint checks here.
+  if (const auto why = endpoint_problem(config.publish.pub_endpoint); !why.empty()) {
+    throw std::invalid_argument((pub.empty() ? "publish.pub_endpoint " : "--pub ") + why);
+  }
+  if (const auto why = endpoint_problem(config.publish.control_endpoint); !why.empty()) {
+    throw std::invalid_argument((control.empty() ? "publish.control_endpoint " : "--control ") + why);
+  }
+  if (const auto why = endpoints_problem(config.publish.pub_endpoint, config.publish.control_endpoint); !why.empty()) {
+    throw std::invalid_argument((control.empty() ? "publish.control_endpoint " : "--control ") + why);
+  }
   if (!log_level.empty()) config.log_level = log_level;
 }
 

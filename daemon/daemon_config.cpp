@@ -4,6 +4,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <charconv>
 #include <cmath>
 #include <fstream>
 #include <sstream>
@@ -13,6 +14,31 @@
 #include "pipeline/core/utf8.h"
 
 namespace ego4o::daemon {
+
+std::string endpoint_problem(const std::string& endpoint) {
+  if (endpoint.empty()) return "must not be empty";
+  if (endpoint.rfind("tcp://", 0) != 0) return "";  // ipc, inproc, ...: ZeroMQ's own bind error says what is wrong
+  const auto colon = endpoint.rfind(':');
+  if (colon < 6) return "'" + endpoint + "' has no port (tcp://HOST:PORT)";
+  const std::string port = endpoint.substr(colon + 1);
+  if (port == "*") return "";
+  int value = -1;
+  const auto r = std::from_chars(port.data(), port.data() + port.size(), value);
+  if (port.empty() || r.ec != std::errc() || r.ptr != port.data() + port.size() || value < 0 || value > 65535) {
+    return "'" + endpoint + "': the port must be 1-65535, or 0 or * for any free port";
+  }
+  return "";
+}
+
+std::string endpoints_problem(const std::string& pub_endpoint, const std::string& control_endpoint) {
+  const auto any_port = [](const std::string& e) {
+    return e.rfind("tcp://", 0) == 0 && (e.ends_with(":0") || e.ends_with(":*"));
+  };
+  if (pub_endpoint == control_endpoint && !any_port(pub_endpoint)) {
+    return "is '" + control_endpoint + "', the same as pub_endpoint: the daemon needs two sockets";
+  }
+  return "";
+}
 
 namespace {
 
@@ -117,9 +143,12 @@ DaemonConfig parse(core::ConfigReader r) {
 
   auto p = r.child("publish");
   p.get("pub_endpoint", c.publish.pub_endpoint);
-  p.check(!c.publish.pub_endpoint.empty(), "pub_endpoint", "must not be empty");
+  p.check(endpoint_problem(c.publish.pub_endpoint).empty(), "pub_endpoint", endpoint_problem(c.publish.pub_endpoint));
   p.get("control_endpoint", c.publish.control_endpoint);
-  p.check(!c.publish.control_endpoint.empty(), "control_endpoint", "must not be empty");
+  p.check(endpoint_problem(c.publish.control_endpoint).empty(), "control_endpoint",
+          endpoint_problem(c.publish.control_endpoint));
+  const std::string pair = endpoints_problem(c.publish.pub_endpoint, c.publish.control_endpoint);
+  p.check(pair.empty(), "control_endpoint", pair);
   p.get("send_hwm", c.publish.send_hwm);
   p.check(c.publish.send_hwm >= 1 && c.publish.send_hwm <= (1 << 20), "send_hwm", "must be in [1, 1048576]");
   p.get("status_period_s", c.publish.status_period_s);

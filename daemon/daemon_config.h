@@ -105,6 +105,12 @@ struct DaemonConfig {
   std::string yaml_text;  // the configuration text as loaded (written into recordings)
 };
 
+// What is wrong with a ZeroMQ endpoint, empty when nothing is: a tcp port must be *, 0 (both: any free port)
+// or 1-65535 (ZeroMQ wraps 99999 to 34463 and binds that without a word).
+std::string endpoint_problem(const std::string& endpoint);
+// The same for the pair: on one ipc path the second bind silently takes the socket from the first.
+std::string endpoints_problem(const std::string& pub_endpoint, const std::string& control_endpoint);
+
 // Throws core::ConfigError naming file, line and key.
 DaemonConfig load_daemon_config(const std::string& path);
 DaemonConfig parse_daemon_config(const std::string& yaml_text, const std::string& name = "<string>");

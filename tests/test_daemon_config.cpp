@@ -146,6 +146,19 @@ TEST_CASE("runtime keys are validated with file, line and key", "[daemon][config
   CHECK_THAT(err("log_level: INFO\n"), Catch::Contains("t.yaml:1") && Catch::Contains("log_level") &&
                                            Catch::Contains("must be one of trace, debug, info, warn, error, off"));
   CHECK(err("publish:\n  nodrop: true\n  wait_for_subscribers: 2\n") == "no error");
+  // Endpoints ZeroMQ would bind without a word but not as written: a wrapped tcp port, one ipc path twice.
+  CHECK_THAT(err("publish:\n  pub_endpoint: tcp://127.0.0.1:99999\n"),
+             Catch::Contains("t.yaml:2") && Catch::Contains("publish.pub_endpoint") && Catch::Contains("1-65535"));
+  CHECK_THAT(err("publish:\n  control_endpoint: tcp://127.0.0.1:-1\n"), Catch::Contains("publish.control_endpoint"));
+  CHECK_THAT(err("publish:\n  pub_endpoint: tcp://127.0.0.1\n"), Catch::Contains("has no port"));
+  CHECK_THAT(err("publish:\n  pub_endpoint: tcp://127.0.0.1:x\n"), Catch::Contains("publish.pub_endpoint"));
+  CHECK_THAT(err("publish:\n  pub_endpoint: ipc:///tmp/e\n  control_endpoint: ipc:///tmp/e\n"),
+             Catch::Contains("t.yaml:3") && Catch::Contains("publish.control_endpoint") &&
+                 Catch::Contains("the same as pub_endpoint"));
+  CHECK(err("publish:\n  pub_endpoint: tcp://127.0.0.1:0\n  control_endpoint: tcp://127.0.0.1:0\n") == "no error");
+  CHECK(err("publish:\n  pub_endpoint: tcp://*:5555\n  control_endpoint: tcp://[::1]:*\n") == "no error");
+  CHECK(daemon::endpoint_problem("ipc:///tmp/x").empty());
+  CHECK(!daemon::endpoint_problem("").empty());
 }
 
 TEST_CASE("location codes and masks", "[daemon][config]") {
