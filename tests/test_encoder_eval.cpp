@@ -264,6 +264,10 @@ TEST_CASE("a capture model evaluates through the same path, argmax, sampled or e
   CHECK(e.setups[0].mpjpe_mm != a.setups[0].mpjpe_mm);  // a mixture of codes, not the argmax one
   CHECK(parse_code_decoding("expected") == CodeDecoding::kExpected);
   CHECK_THROWS_AS(parse_code_decoding("mean"), std::invalid_argument);
+  // Windows longer than the encoder's positions: refused up front, naming the config key.
+  m.encoder_config.max_token_steps = ds.val.frames / 4 - 1;
+  CHECK_THROWS_WITH(evaluate_capture(m, ds.val, 30.0, opt),
+                    Catch::Contains("max_token_steps") && Catch::Contains(std::to_string(ds.val.frames) + " frames"));
 }
 
 TEST_CASE("the code temperature divides the logits before expected and sampled decoding, not argmax", "[eval]") {

@@ -258,6 +258,13 @@ CaptureReport evaluate_capture(CaptureModel& model, const dataset::Split& split,
     throw std::invalid_argument(
         "refinement needs an encoder model: it optimises the VQ-VAE latent, which a baseline has not");
   }
+  if (model.kind == CaptureKind::kEncoder && split.frames / 4 > model.encoder_config.max_token_steps) {
+    throw std::invalid_argument(fmt::format(
+        "{}: the encoder takes at most {} token steps (max_token_steps in its config), the dataset's windows have "
+        "{} ({} frames)",
+        model.dir.empty() ? std::string("the model") : model.dir, model.encoder_config.max_token_steps,
+        split.frames / 4, split.frames));
+  }
   std::string name = to_string(model.kind);
   if (model.kind == CaptureKind::kEncoder && !model.encoder_config.name.empty())
     name += " " + model.encoder_config.name;
