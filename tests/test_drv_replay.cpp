@@ -239,7 +239,7 @@ TEST_CASE("an isolated stamp far off the recording's time line is skipped and co
   constexpr int64_t kSpan = 299 * kPeriod;
   SECTION("a day ahead, a day behind, the first and the last sample: each left out, not slept on") {
     const auto p = dir / "spikes.e4rec";
-    // Sample 11 follows the description, which must still come out, in order, after sample 10.
+    // Sample 11 follows the description, which waits with sample 10 and must still come out.
     write_shifted(p,
                   {{0, kDay}, {11, kDay}, {100, -kDay}, {200, std::numeric_limits<int64_t>::max() / 2}, {299, kDay}});
     VirtualClock clock(1'000'000);
