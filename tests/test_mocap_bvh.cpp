@@ -185,4 +185,6 @@ TEST_CASE("load_motion picks the parser by extension and content", "[mocap]") {
   spit(dir / "notes.txt", "hello, world\n");
   CHECK_THROWS_WITH(mocap::load_motion((dir / "notes.txt").string()), Contains("unknown motion format"));
   CHECK_THROWS_WITH(mocap::load_motion((dir / "missing.bvh").string()), Contains("no such file"));
+  CHECK_THROWS_WITH(mocap::load_motion(dir.string()), Contains("not a regular file"));
+  CHECK_THROWS_WITH(mocap::load_motion("/dev/null"), Contains("/dev/null: not a regular file"));
 }

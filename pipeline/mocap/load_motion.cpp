@@ -54,7 +54,10 @@ bool looks_like_expmap_csv(const std::string& path) {
 
 SourceMotion load_motion(const std::string& path, double fps_hint) {
   std::error_code ec;
-  if (!fs::is_regular_file(path, ec)) throw std::runtime_error(path + ": no such file");
+  if (!fs::is_regular_file(path, ec)) {
+    throw std::runtime_error(
+        path + (fs::exists(path, ec) ? ": not a regular file (a folder or a device?)" : ": no such file"));
+  }
   const std::string ext = lower(fs::path(path).extension().string());
   if (ext == ".amc") {
     const auto asf = find_asf_for(path);
