@@ -31,14 +31,10 @@ void RunOverrides::apply(DaemonConfig& config) const {
   if (!pub.empty()) config.publish.pub_endpoint = pub;
   if (!control.empty()) config.publish.control_endpoint = control;
   // The overrides skip the config's validation, so they get its endpoint checks here.
-  if (const auto why = endpoint_problem(config.publish.pub_endpoint); !why.empty()) {
-    throw std::invalid_argument((pub.empty() ? "publish.pub_endpoint " : "--pub ") + why);
-  }
-  if (const auto why = endpoint_problem(config.publish.control_endpoint); !why.empty()) {
-    throw std::invalid_argument((control.empty() ? "publish.control_endpoint " : "--control ") + why);
-  }
-  if (const auto why = endpoints_problem(config.publish.pub_endpoint, config.publish.control_endpoint); !why.empty()) {
-    throw std::invalid_argument((control.empty() ? "publish.control_endpoint " : "--control ") + why);
+  if (const auto e = publish_endpoints_problem(config.publish)) {
+    const bool overridden = e->key == "pub_endpoint" ? !pub.empty() : !control.empty();
+    const std::string flag = e->key == "pub_endpoint" ? "--pub" : "--control";
+    throw std::invalid_argument((overridden ? flag : "publish." + e->key) + " " + e->what);
   }
   if (!log_level.empty()) config.log_level = log_level;
 }

@@ -30,14 +30,19 @@ std::string endpoint_problem(const std::string& endpoint) {
   return "";
 }
 
-std::string endpoints_problem(const std::string& pub_endpoint, const std::string& control_endpoint) {
+std::optional<EndpointProblem> publish_endpoints_problem(const PublishSection& publish) {
+  if (auto why = endpoint_problem(publish.pub_endpoint); !why.empty()) return EndpointProblem{"pub_endpoint", why};
+  if (auto why = endpoint_problem(publish.control_endpoint); !why.empty()) {
+    return EndpointProblem{"control_endpoint", why};
+  }
   const auto any_port = [](const std::string& e) {
     return e.rfind("tcp://", 0) == 0 && (e.ends_with(":0") || e.ends_with(":*"));
   };
-  if (pub_endpoint == control_endpoint && !any_port(pub_endpoint)) {
-    return "is '" + control_endpoint + "', the same as pub_endpoint: the daemon needs two sockets";
+  if (publish.pub_endpoint == publish.control_endpoint && !any_port(publish.pub_endpoint)) {
+    return EndpointProblem{"control_endpoint", "is '" + publish.control_endpoint +
+                                                   "', the same as pub_endpoint: the daemon needs two sockets"};
   }
-  return "";
+  return std::nullopt;
 }
 
 namespace {
@@ -143,12 +148,8 @@ DaemonConfig parse(core::ConfigReader r) {
 
   auto p = r.child("publish");
   p.get("pub_endpoint", c.publish.pub_endpoint);
-  p.check(endpoint_problem(c.publish.pub_endpoint).empty(), "pub_endpoint", endpoint_problem(c.publish.pub_endpoint));
   p.get("control_endpoint", c.publish.control_endpoint);
-  p.check(endpoint_problem(c.publish.control_endpoint).empty(), "control_endpoint",
-          endpoint_problem(c.publish.control_endpoint));
-  const std::string pair = endpoints_problem(c.publish.pub_endpoint, c.publish.control_endpoint);
-  p.check(pair.empty(), "control_endpoint", pair);
+  if (const auto e = publish_endpoints_problem(c.publish)) p.fail(e->key, e->what);
   p.get("send_hwm", c.publish.send_hwm);
   p.check(c.publish.send_hwm >= 1 && c.publish.send_hwm <= (1 << 20), "send_hwm", "must be in [1, 1048576]");
   p.get("status_period_s", c.publish.status_period_s);

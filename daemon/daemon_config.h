@@ -3,6 +3,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -108,8 +109,15 @@ struct DaemonConfig {
 // What is wrong with a ZeroMQ endpoint, empty when nothing is: a tcp port must be *, 0 (both: any free port)
 // or 1-65535 (ZeroMQ wraps 99999 to 34463 and binds that without a word).
 std::string endpoint_problem(const std::string& endpoint);
-// The same for the pair: on one ipc path the second bind silently takes the socket from the first.
-std::string endpoints_problem(const std::string& pub_endpoint, const std::string& control_endpoint);
+
+struct EndpointProblem {
+  std::string key;  // "pub_endpoint" or "control_endpoint"
+  std::string what;
+};
+// The first problem with the two endpoints, each alone (endpoint_problem) and as a pair: on one ipc path the
+// second bind silently takes the socket from the first. The config loader and the --pub/--control overrides
+// both check through this.
+std::optional<EndpointProblem> publish_endpoints_problem(const PublishSection& publish);
 
 // Throws core::ConfigError naming file, line and key.
 DaemonConfig load_daemon_config(const std::string& path);

@@ -33,10 +33,15 @@ NpyHeader parse_npy_header(const std::string& text, const Fail& fail) {
   auto ws = [&] {
     while (i < text.size() && (text[i] == ' ' || text[i] == '\t' || text[i] == '\n' || text[i] == '\r')) ++i;
   };
-  auto expect = [&](char c) {
+  // Skips whitespace, then takes `c` if it comes next.
+  auto accept = [&](char c) {
     ws();
-    if (i >= text.size() || text[i] != c) throw fail(std::string("bad header: expected '") + c + "'" + where());
+    if (i >= text.size() || text[i] != c) return false;
     ++i;
+    return true;
+  };
+  auto expect = [&](char c) {
+    if (!accept(c)) throw fail(std::string("bad header: expected '") + c + "'" + where());
   };
   auto string_lit = [&] {
     ws();
@@ -51,12 +56,7 @@ NpyHeader parse_npy_header(const std::string& text, const Fail& fail) {
   NpyHeader h;
   bool have_descr = false, have_shape = false;
   expect('{');
-  for (;;) {
-    ws();
-    if (i < text.size() && text[i] == '}') {
-      ++i;
-      break;
-    }
+  while (!accept('}')) {
     const std::string key = string_lit();
     expect(':');
     ws();
@@ -74,34 +74,22 @@ NpyHeader parse_npy_header(const std::string& text, const Fail& fail) {
       }
     } else if (key == "shape") {
       expect('(');
-      for (;;) {
-        ws();
-        if (i < text.size() && text[i] == ')') {
-          ++i;
-          break;
-        }
+      while (!accept(')')) {
         int64_t v = 0;
         const auto r = std::from_chars(text.data() + i, text.data() + text.size(), v);
         if (r.ec == std::errc::result_out_of_range) throw fail("shape dimension out of range" + where());
         if (r.ec != std::errc() || v < 0) throw fail("bad header: shape must hold non-negative integers" + where());
         i = static_cast<size_t>(r.ptr - text.data());
         h.shape.push_back(v);
-        ws();
-        if (i < text.size() && text[i] == ',')
-          ++i;
-        else if (i >= text.size() || text[i] != ')')
+        if (!accept(',') && (i >= text.size() || text[i] != ')')) {
           throw fail("bad header: expected ',' or ')' in shape" + where());
+        }
       }
       have_shape = true;
     } else {
       throw fail("bad header: unknown key '" + key + "'" + where());
     }
-    ws();
-    if (i < text.size() && text[i] == ',') {
-      ++i;
-    } else if (i >= text.size() || text[i] != '}') {
-      throw fail("bad header: expected ',' or '}'" + where());
-    }
+    if (!accept(',') && (i >= text.size() || text[i] != '}')) throw fail("bad header: expected ',' or '}'" + where());
   }
   ws();
   if (i != text.size()) throw fail("bad header: unexpected text after the dict" + where());

@@ -129,9 +129,8 @@ Dataset load_dataset(const std::string& dir_str, bool load_tensors) {
     if (version != kDatasetVersion) {
       throw bad("version " + std::to_string(version) + ", this build reads version " + std::to_string(kDatasetVersion));
     }
-    if (integer("feature_dim") != kFeatureDim) {
-      throw bad("feature_dim " + std::to_string(integer("feature_dim")) + ", the features have " +
-                std::to_string(kFeatureDim));
+    if (const int feature_dim = integer("feature_dim"); feature_dim != kFeatureDim) {
+      throw bad("feature_dim " + std::to_string(feature_dim) + ", the features have " + std::to_string(kFeatureDim));
     }
     d.fps = m.at("fps").get<double>();
     d.window = integer("window");
